@@ -1,0 +1,246 @@
+"""The layout's rules, checked on the import graph of ``src/activecath`` (issue 18, STYLE.md).
+
+Layers, lowest first; an import may only point down or sideways within its layer::
+
+    design -> models -> kinematics -> studies -> cli, viewer
+
+- no import cycles between modules (an import inside a function counts: it is a cycle all the
+  same, only deferred; imports under ``if TYPE_CHECKING:`` do not, they never run);
+- no module imports a private name (``_x``) or a private module of another package; a package's
+  own subpackages may use its private modules (``models.cosserat`` uses ``models._strategy``);
+- plotting (matplotlib) is imported only inside the functions that draw, never at module level;
+- no module is much over 700 lines.
+
+The graph is read from the sources with :mod:`ast`, not by importing them, so the test is fast
+and sees imports that run only on some paths.
+"""
+
+from __future__ import annotations
+
+import ast
+from dataclasses import dataclass
+from pathlib import Path
+
+import pytest
+
+SRC = Path(__file__).resolve().parents[1] / "src"
+ROOT = "activecath"
+
+#: Top-level package of ``activecath`` -> its layer (0 lowest).
+LAYER: dict[str, int] = {
+    "design": 0,
+    "models": 1,
+    "kinematics": 2,
+    "studies": 3,
+    "cli": 4,
+    "viewer": 4,
+}
+
+MAX_LINES = 720
+
+
+@dataclass(frozen=True)
+class Import:
+    importer: str  # dotted module name
+    target: str  # dotted module name imported (or whose name is imported)
+    name: str | None  # the name taken from it (``from target import name``), else None
+    line: int
+    deferred: bool  # inside a function: runs only when called
+    type_only: bool  # under ``if TYPE_CHECKING:``
+
+
+def module_name(path: Path) -> str:
+    parts = list(path.relative_to(SRC).with_suffix("").parts)
+    if parts[-1] == "__init__":
+        parts.pop()
+    return ".".join(parts)
+
+
+def is_package(name: str) -> bool:
+    return (SRC / Path(*name.split(".")) / "__init__.py").exists()
+
+
+def modules() -> dict[str, Path]:
+    return {module_name(p): p for p in sorted((SRC / ROOT).rglob("*.py"))}
+
+
+def _resolve(importer: str, level: int, module: str | None) -> str:
+    if level == 0:
+        return module or ""
+    base = importer.split(".")
+    if not is_package(importer):
+        base = base[:-1]
+    base = base[: len(base) - (level - 1)]
+    return ".".join(base + ([module] if module else []))
+
+
+def imports_of(name: str, path: Path) -> list[Import]:
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    found: list[Import] = []
+
+    def visit(node: ast.AST, deferred: bool, type_only: bool) -> None:
+        for child in ast.iter_child_nodes(node):
+            child_deferred = deferred or isinstance(child, ast.FunctionDef | ast.AsyncFunctionDef | ast.Lambda)
+            child_type_only = type_only
+            if isinstance(child, ast.If) and "TYPE_CHECKING" in ast.unparse(child.test):
+                for sub in child.body:
+                    visit_one(sub, deferred, True)
+                for sub in child.orelse:
+                    visit_one(sub, deferred, type_only)
+                continue
+            visit_one(child, child_deferred, child_type_only)
+
+    def visit_one(child: ast.AST, deferred: bool, type_only: bool) -> None:
+        if isinstance(child, ast.Import):
+            for alias in child.names:
+                found.append(Import(name, alias.name, None, child.lineno, deferred, type_only))
+        elif isinstance(child, ast.ImportFrom):
+            target = _resolve(name, child.level, child.module)
+            for alias in child.names:
+                sub = f"{target}.{alias.name}"
+                if sub in ALL_MODULES:  # ``from pkg import module``
+                    found.append(Import(name, sub, None, child.lineno, deferred, type_only))
+                else:
+                    found.append(Import(name, target, alias.name, child.lineno, deferred, type_only))
+        elif isinstance(child, ast.Call) and ast.unparse(child.func) in {"importlib.import_module", "import_module"}:
+            pass  # dynamic imports (the public API's lazy table, the model registry) are data, not edges
+        visit(child, deferred or isinstance(child, ast.FunctionDef | ast.AsyncFunctionDef | ast.Lambda), type_only)
+
+    visit(tree, False, False)
+    return found
+
+
+ALL_MODULES = modules()
+IMPORTS = [imp for name, path in ALL_MODULES.items() for imp in imports_of(name, path)]
+INTERNAL = [imp for imp in IMPORTS if imp.target == ROOT or imp.target.startswith(ROOT + ".")]
+
+
+def top_package(module: str) -> str | None:
+    parts = module.split(".")
+    return parts[1] if len(parts) > 1 else None
+
+
+def package_of(module: str) -> str:
+    return module if is_package(module) else module.rpartition(".")[0]
+
+
+def test_every_module_belongs_to_a_layer():
+    stray = [
+        m
+        for m in ALL_MODULES
+        if m != ROOT and top_package(m) not in LAYER and m not in {f"{ROOT}.__main__"}
+    ]
+    assert not stray, f"modules outside the layers {sorted(LAYER)}: {stray}"
+
+
+def test_imports_point_down():
+    upward = []
+    for imp in INTERNAL:
+        if imp.type_only or imp.importer in {ROOT, f"{ROOT}.__main__"}:
+            continue
+        src, dst = top_package(imp.importer), top_package(imp.target)
+        if dst is None or src not in LAYER or dst not in LAYER:
+            continue
+        if LAYER[dst] > LAYER[src] or (LAYER[dst] == LAYER[src] and src != dst and LAYER[src] < 4):
+            upward.append(f"{imp.importer}:{imp.line} imports {imp.target} ({src} -> {dst})")
+    assert not upward, "imports that point up (or across a layer):\n" + "\n".join(upward)
+
+
+def _edges() -> dict[str, set[str]]:
+    graph: dict[str, set[str]] = {m: set() for m in ALL_MODULES}
+    for imp in INTERNAL:
+        if imp.type_only or imp.importer == ROOT or imp.target not in ALL_MODULES:
+            continue
+        if imp.target != imp.importer:
+            graph[imp.importer].add(imp.target)
+    return graph
+
+
+def _cycles(graph: dict[str, set[str]]) -> list[list[str]]:
+    # Tarjan's strongly connected components, iteratively.
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    on: set[str] = set()
+    out: list[list[str]] = []
+    counter = 0
+    for root in graph:
+        if root in index:
+            continue
+        work = [(root, iter(sorted(graph[root])))]
+        index[root] = low[root] = counter
+        counter += 1
+        stack.append(root)
+        on.add(root)
+        while work:
+            node, it = work[-1]
+            for nxt in it:
+                if nxt not in index:
+                    index[nxt] = low[nxt] = counter
+                    counter += 1
+                    stack.append(nxt)
+                    on.add(nxt)
+                    work.append((nxt, iter(sorted(graph[nxt]))))
+                    break
+                if nxt in on:
+                    low[node] = min(low[node], index[nxt])
+            else:
+                work.pop()
+                if work:
+                    low[work[-1][0]] = min(low[work[-1][0]], low[node])
+                if low[node] == index[node]:
+                    comp = []
+                    while True:
+                        w = stack.pop()
+                        on.discard(w)
+                        comp.append(w)
+                        if w == node:
+                            break
+                    if len(comp) > 1:
+                        out.append(sorted(comp))
+    return out
+
+
+def test_no_import_cycles():
+    cycles = _cycles(_edges())
+    assert not cycles, "import cycles:\n" + "\n".join(" <-> ".join(c) for c in cycles)
+
+
+def _owner(target: str, name: str | None) -> tuple[str, bool]:
+    """The package that owns what is imported, and whether it is private."""
+    if name is not None and name.startswith("_") and not name.startswith("__"):
+        return package_of(target) if not is_package(target) else target, True
+    parts = target.split(".")
+    for i, part in enumerate(parts):
+        if part.startswith("_") and not part.startswith("__"):
+            return ".".join(parts[:i]), True
+    return target, False
+
+
+def test_no_private_imports_across_packages():
+    bad = []
+    for imp in INTERNAL:
+        owner, private = _owner(imp.target, imp.name)
+        if not private:
+            continue
+        home = package_of(imp.importer)
+        if home == owner or home.startswith(owner + "."):
+            continue
+        what = f"{imp.target}.{imp.name}" if imp.name else imp.target
+        bad.append(f"{imp.importer}:{imp.line} imports {what} (private to {owner})")
+    assert not bad, "private names imported from another package:\n" + "\n".join(bad)
+
+
+def test_plotting_is_imported_only_where_a_figure_is_drawn():
+    eager = [
+        f"{imp.importer}:{imp.line}"
+        for imp in IMPORTS
+        if imp.target.split(".")[0] in {"matplotlib", "mpl_toolkits"} and not imp.deferred and not imp.type_only
+    ]
+    assert not eager, "matplotlib imported at module level: " + ", ".join(eager)
+
+
+@pytest.mark.parametrize("name", sorted(ALL_MODULES))
+def test_module_size(name):
+    lines = ALL_MODULES[name].read_text(encoding="utf-8").count("\n")
+    assert lines <= MAX_LINES, f"{name} has {lines} lines (about 700 is the limit: split it by idea)"
