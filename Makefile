@@ -12,7 +12,7 @@ $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --quiet --upgrade pip
 	$(BIN)/pip install --quiet -e ".[all,dev]"
-	$(BIN)/python -m activecath.warmup   # compile the numba kernels once, at install time
+	$(BIN)/python -m activecath.cli.warmup   # compile the numba kernels once, at install time
 	touch $(STAMP)
 
 demo: $(STAMP)

@@ -15,8 +15,8 @@ import time
 from pathlib import Path
 
 import activecath as ac
-from activecath.calibration import load_recording
-from activecath.design import replace
+from activecath.design.catheter import replace
+from activecath.studies.calibration import load_recording
 
 EXCERPT = Path(__file__).parents[1] / "tests" / "data" / "ftdcr_v6" / "train_excerpt.csv"
 

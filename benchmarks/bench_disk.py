@@ -13,7 +13,7 @@ import os
 import numpy as np
 
 import activecath as ac
-from activecath.design import replace
+from activecath.design.catheter import replace
 from benchmarks._cases import two_section_cases
 from benchmarks._timing import median_ms
 

@@ -1,4 +1,4 @@
-"""Inverse kinematics (activecath.ik): path-following rate and cold solves, every model.
+"""Inverse kinematics (activecath.kinematics.ik): path-following rate and cold solves, every model.
 
 Targets (issue 11): ``ik.track`` >= 1,000 targets/s along smooth paths for ``cosserat`` on
 liu2020 and two_section (<= 1 ms per target); a cold ``ik.solve`` median <= 2 ms;
@@ -23,7 +23,7 @@ import time
 import numpy as np
 
 import activecath as ac
-from activecath import ik
+from activecath.kinematics import ik
 from activecath.models.base import Model
 
 #: (model, design, path targets, cold targets, target ms per path target, target cold ms)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 import activecath as ac
-from activecath.units import DEG, MM
+from activecath.design.units import DEG, MM
 from benchmarks._timing import median_ms
 
 

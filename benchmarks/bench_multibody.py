@@ -11,8 +11,8 @@ import time
 import numpy as np
 
 import activecath as ac
-from activecath.design import Backbone, Catheter, Material, Section, Wire
-from activecath.units import DEG, GPA, MM
+from activecath.design.catheter import Backbone, Catheter, Material, Section, Wire
+from activecath.design.units import DEG, GPA, MM
 from benchmarks._timing import median_ms
 
 NAN = math.nan

@@ -14,7 +14,7 @@ import numpy as np
 
 
 def _curved():
-    from activecath.vessels import Vessel
+    from activecath.studies.vessels import Vessel
 
     mm = 1e-3
     points = [(0.0, 0.0, z) for z in np.arange(0.0, 3 * mm, 0.5 * mm)]
@@ -28,8 +28,8 @@ def _curved():
 
 
 def run() -> list[dict]:
-    from activecath.vessels import design_for, phantom
-    from activecath.vessels.navigate import NavigationOptions, navigate
+    from activecath.studies.vessels import design_for, phantom
+    from activecath.studies.vessels.navigate import NavigationOptions, navigate
 
     rows = []
     warm = _curved()

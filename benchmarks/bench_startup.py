@@ -4,7 +4,7 @@ Each figure is the wall time of a whole command in a new Python process (interpr
 imports, numba's cache loads, the work, the output), the median of a few runs:
 
 - ``activecath ik two_section --tip 60,20,370 --json``: target <= 2 s in a new process once the
-  design's table of IK starts is stored (``activecath._ik_seeds``, one build per design and code
+  design's table of IK starts is stored (``activecath.kinematics._ik_seeds``, one build per design and code
   version); the first run for a design, with an empty table cache, is measured too (it builds
   and stores the table).
 - ``activecath solve liu2020 --model cosserat --tension 1=5 --json`` with numba's cache warm:

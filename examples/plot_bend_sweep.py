@@ -12,7 +12,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 import activecath as ac
-from activecath.units import MM
+from activecath.design.units import MM
 
 catheter = ac.load_design("liu2020")
 cosserat = ac.get_model("cosserat", catheter)

@@ -11,7 +11,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 import activecath as ac
-from activecath.units import DEG
+from activecath.design.units import DEG
 
 catheter = ac.load_design("liu2020")
 tensions = np.linspace(0.0, 12.0, 13)

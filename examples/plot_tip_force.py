@@ -11,7 +11,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 import activecath as ac
-from activecath.units import MM
+from activecath.design.units import MM
 
 model = ac.get_model("cosserat", "liu2020")
 fig, ax = plt.subplots(figsize=(6, 5))

@@ -12,7 +12,7 @@ DATA = Path(__file__).parent / "data"
 @pytest.fixture(scope="session", autouse=True)
 def _private_cache_dir(tmp_path_factory):
     """The tests' caches (the IK's start tables) go to a temporary folder, not the user's."""
-    from activecath._ik_seeds import CACHE_ENV
+    from activecath.kinematics._ik_seeds import CACHE_ENV
 
     with pytest.MonkeyPatch.context() as mp:
         mp.setenv(CACHE_ENV, str(tmp_path_factory.mktemp("activecath-cache")))
@@ -34,7 +34,7 @@ def two_section() -> ac.Catheter:
 def table2() -> dict:
     """Table II of the paper in the layout the model tests read, from its one copy: the package
     data ``activecath/designs/liu2020_table2.json`` (source and errata there)."""
-    from activecath.report.paper import LIU2020_TABLE_II
+    from activecath.studies.report.paper import LIU2020_TABLE_II
 
     columns = {c.short: c for c in LIU2020_TABLE_II.columns}
     return {

@@ -15,7 +15,7 @@ from hypothesis import assume
 from hypothesis import strategies as st
 
 import activecath as ac
-from activecath.config import DesignError, catheter_from_dict
+from activecath.design.files import DesignError, catheter_from_dict
 
 
 @st.composite

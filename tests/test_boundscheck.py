@@ -163,7 +163,7 @@ def test_ik_solve_and_track(name, design):
 
 
 def test_workspace_sampling():
-    from activecath import workspace
+    from activecath.kinematics import workspace
 
     ws = workspace.sample(_model("cosserat", "liu2020"), 16, seed=1)
     assert len(ws.tip_positions) == 16
@@ -171,8 +171,8 @@ def test_workspace_sampling():
 
 def test_sweep_batch(tmp_path):
     pytest.importorskip("pyarrow")
-    from activecath.sweep import plan, read_sweep
-    from activecath.sweep.solve import solve_batch
+    from activecath.studies.sweep import plan, read_sweep
+    from activecath.studies.sweep.solve import solve_batch
 
     text = """
 name = "bounds"
@@ -193,7 +193,7 @@ control = "tension"
 
 
 def test_design_for():
-    from activecath.vessels import design_for
+    from activecath.studies.vessels import design_for
 
     result = design_for("lad")
     assert result.feasible

@@ -11,8 +11,8 @@ from pathlib import Path
 import pytest
 
 import activecath as ac
-from activecath import cli
-from activecath.cli import main
+from activecath.cli import app as cli
+from activecath.cli.app import main
 
 
 def run(capsys, *args):
@@ -139,7 +139,7 @@ def test_negative_angle_is_read_as_a_value_and_refused_clearly(capsys, tmp_path)
 
 @pytest.mark.parametrize("kind", ["file_parent", "proc"])
 def test_unwritable_out_is_found_before_any_solve(capsys, tmp_path, monkeypatch, kind):
-    from activecath import study
+    from activecath.studies import compare as study
 
     def no_solves(*args, **kwargs):
         raise AssertionError("the study ran before --out was checked")
@@ -162,7 +162,7 @@ def test_a_directory_as_design_says_so(capsys, tmp_path):
 
 
 def test_inverse_solution_prints_in_one_line(liu2020):
-    from activecath.inverse import inverse
+    from activecath.kinematics.inverse import inverse
 
     model = ac.get_model("constant_curvature", liu2020)
     sol = inverse(model, ac.BendTarget(angle=0.5))
@@ -289,7 +289,7 @@ def test_package_exports_load_lazily():
     for name in ac.__all__:
         assert getattr(ac, name) is not None
     code = ("import sys, activecath, activecath.cli; "
-            "print(sorted(m for m in ('pydantic', 'scipy', 'numba', 'matplotlib', 'activecath.config') "
+            "print(sorted(m for m in ('pydantic', 'scipy', 'numba', 'matplotlib', 'activecath.design.files') "
             "if m in sys.modules))")
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert result.stdout.strip() == "[]"

@@ -8,7 +8,7 @@ import tomllib
 import pytest
 
 import activecath as ac
-from activecath.config import catheter_from_dict, catheter_to_toml, design_names, load_design
+from activecath.design.files import catheter_from_dict, catheter_to_toml, design_names, load_design
 
 BASE = {
     "name": "x",

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from activecath import Backbone, Catheter, Material, Section, Wire
-from activecath.units import MM
+from activecath.design.units import MM
 
 
 def test_liu2020_stiffnesses_match_errata(liu2020):

@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 
 import activecath as ac
-from activecath import cli
+from activecath.cli import app as cli
 from activecath.models.base import ModelInputError
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -44,7 +44,7 @@ def test_design_for_writes_the_limit_keys_the_docs_name(tmp_path, capsys):
 
 
 def test_design_for_help_states_the_sections_it_accepts(capsys):
-    from activecath.vessels._design_for import design_for
+    from activecath.studies.vessels._design_for import design_for
 
     with pytest.raises(SystemExit):
         cli.main(["design-for", "--help"])

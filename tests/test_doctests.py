@@ -8,11 +8,11 @@ import importlib
 import pytest
 
 MODULES = [
-    "activecath.units",
-    "activecath.geometry",
+    "activecath.design.units",
+    "activecath.design.geometry",
     "activecath.models.base",
     "activecath.models.constant_curvature",
-    "activecath.ik",
+    "activecath.kinematics.ik",
 ]
 
 

@@ -1,4 +1,4 @@
-"""Task-space inverse kinematics (activecath.ik): reach, least tension, unreachable targets, paths.
+"""Task-space inverse kinematics (activecath.kinematics.ik): reach, least tension, unreachable targets, paths.
 
 Reachable targets are the tips of forward solves of seeded random tensions; every answer is
 checked by an independent forward solve (a fresh model instance, solved cold) of the tensions
@@ -17,7 +17,9 @@ import pytest
 from scipy.optimize import minimize
 
 import activecath as ac
-from activecath import Actuation, cli, ik
+from activecath import Actuation
+from activecath.cli import app as cli
+from activecath.kinematics import ik
 from activecath.models.base import ModelInputError
 
 
@@ -314,7 +316,7 @@ def test_track_needs_a_list_of_points():
 def test_re_exported_from_the_package():
     import activecath
 
-    assert activecath.ik is ik
+    assert activecath.kinematics.ik is ik
     assert activecath.IKResult is ik.IKResult
 
 
@@ -377,7 +379,7 @@ def test_cli_ik_help_lists_the_command(capsys):
 
 # --- issue 22 items 2 and 4: poses made by forward solves are reached; least tension is least ---
 def test_tangent_angle_is_accurate_near_zero_for_a_tangent_a_little_off_unit_length():
-    from activecath._ik_engine import angle_between
+    from activecath.kinematics._ik_engine import angle_between
 
     d = np.array([[-0.9240083478953155, 0.0, 0.3823722963549614]])
     z = d * (1.0 - 3.3e-8)  # a solve_tip rotation is orthonormal to its integration's accuracy

@@ -1,4 +1,4 @@
-"""The IK's table of cold starts (activecath._ik_seeds): kept on disk per design and code version.
+"""The IK's table of cold starts (activecath.kinematics._ik_seeds): kept on disk per design and code version.
 
 Checks that a stored table is read back equal without rebuilding, that the key changes with the
 design, the tension bounds and the code version, that a damaged, foreign or unwritable cache
@@ -19,8 +19,8 @@ import pytest
 from scipy.spatial import cKDTree
 
 import activecath as ac
-from activecath import _ik_seeds as S
-from activecath import ik
+from activecath.kinematics import _ik_seeds as S
+from activecath.kinematics import ik
 
 
 @pytest.fixture
@@ -167,11 +167,12 @@ def test_ik_in_a_new_process_reads_the_stored_table(cache, two_section, monkeypa
 
 
 def test_warmup_stores_the_tables_the_cli_reads(cache, monkeypatch, capsys):
-    from activecath import cli, warmup
+    from activecath.cli import app as cli
+    from activecath.cli import warmup
 
     assert warmup.main(["ik"]) == 0
     out = capsys.readouterr().out
-    from activecath.config import design_names
+    from activecath.design.files import design_names
 
     assert all(name in out for name in design_names())  # it names every design it stored
 

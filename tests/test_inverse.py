@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 import activecath as ac
-from activecath.inverse import inverse, inverse_tip_position, tension_for_tip_angle
-from activecath.units import DEG
+from activecath.design.units import DEG
+from activecath.kinematics.inverse import inverse, inverse_tip_position, tension_for_tip_angle
 from test_study import SofterThanBeamLaw
 
 DATA = Path(__file__).parent / "data"
@@ -124,7 +124,7 @@ def test_tip_position_target_reached(model):
 
 def test_unreachable_tip_position_is_not_success(model):
     sol = inverse_tip_position(model, [0.0, 0.0, 0.05])  # beyond the catheter's length
-    assert not sol.success and "not reachable" in sol.reason  # activecath.ik's verdict
+    assert not sol.success and "not reachable" in sol.reason  # activecath.kinematics.ik's verdict
     assert sol.residual == pytest.approx(0.05 - model.catheter.length, rel=1e-3)
 
 

@@ -13,14 +13,16 @@ import numpy as np
 import pytest
 
 import activecath as ac
-from activecath import fileio, plots, report
 from activecath import models as registry
-from activecath.cli import main
+from activecath.cli.app import main
+from activecath.design import fileio
+from activecath.design.units import DEG, MM
 from activecath.models.base import Actuation
 from activecath.models.constant_curvature import ConstantCurvatureModel
-from activecath.report import CSV_COLUMNS, LIU2020_TABLE_II, write_report
-from activecath.study import run_study
-from activecath.units import DEG, MM
+from activecath.studies import figures as plots
+from activecath.studies import report
+from activecath.studies.compare import run_study
+from activecath.studies.report import CSV_COLUMNS, LIU2020_TABLE_II, write_report
 
 ANGLES = np.array([0.0, 5.0, 15.0, 30.0, 45.0, 60.0]) * DEG
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
@@ -298,7 +300,7 @@ def test_summary_text(study):
     assert "2.610†" in text and "paper:simulation" in text
     assert "missing: unavailable" in text
     # The CLI and the report share one table helper.
-    from activecath import cli
+    from activecath.cli import solve as cli
 
     assert cli.text_table is report.text_table
 
@@ -469,7 +471,7 @@ def _variant_file(folder: Path, liu2020) -> Path:
 
 @pytest.fixture(scope="module")
 def two_designs(two_model_registry, tmp_path_factory, liu2020):
-    from activecath.study import run_comparison
+    from activecath.studies.compare import run_comparison
 
     variant = _variant_file(tmp_path_factory.mktemp("designs"), liu2020)
     comparison = run_comparison(["liu2020", variant], angles=R2_ANGLES, models=["constant_curvature", "cc_chord"],

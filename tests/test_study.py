@@ -11,11 +11,11 @@ import pytest
 
 import activecath as ac
 from activecath import models as registry
-from activecath import study as ac_study
+from activecath.design.units import DEG
 from activecath.models.base import Actuation, ConvergenceError, Model
 from activecath.models.constant_curvature import ConstantCurvatureModel
-from activecath.study import DEFAULT_ANGLES_DEG, drive_to_tip_angle, run_study
-from activecath.units import DEG
+from activecath.studies import compare as ac_study
+from activecath.studies.compare import DEFAULT_ANGLES_DEG, drive_to_tip_angle, run_study
 
 DATA = Path(__file__).parent / "data"
 

@@ -1,4 +1,4 @@
-"""Workspace sampling (activecath.workspace): determinism, flagged samples, the reachable area of
+"""Workspace sampling (activecath.kinematics.workspace): determinism, flagged samples, the reachable area of
 a constant-curvature section against its closed-form surface, files and the command."""
 
 from __future__ import annotations
@@ -11,7 +11,8 @@ import pytest
 from scipy.integrate import quad
 
 import activecath as ac
-from activecath import cli, workspace
+from activecath.cli import app as cli
+from activecath.kinematics import workspace
 
 pa = pytest.importorskip("pyarrow")
 pq = pytest.importorskip("pyarrow.parquet")
@@ -182,7 +183,7 @@ def test_cli_workspace_help(capsys):
 
 def test_a_box_above_the_design_max_tension_is_refused(capsys, tmp_path):
     """Issue 22 item 8: --max-tension-n 500 on two_section (max_tension_n 125 N) was sampled as 125 N."""
-    from activecath import cli
+    from activecath.cli import app as cli
     from activecath.models.base import ModelInputError
 
     code = cli.main(["workspace", "two_section", "--samples", "16", "--max-tension-n", "500",

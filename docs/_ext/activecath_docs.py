@@ -1,7 +1,7 @@
 """Sphinx extension: pages generated from the code at build time, so they cannot drift.
 
 - ``reference/design_file.md``: every key of a design file, from the pydantic schema
-  (:class:`activecath.config.DesignSpec`: type, required or default, allowed range) with the
+  (:class:`activecath.design.files.DesignSpec`: type, required or default, allowed range) with the
   meaning taken from the numpydoc ``Parameters`` of the SI dataclass the key becomes
   (``outer_diameter_mm`` -> :class:`activecath.Backbone` ``outer_diameter``).
 - ``reference/models.md``: every registered model with what it accepts (``capabilities``), its
@@ -17,7 +17,7 @@ from typing import Any
 from numpydoc.docscrape import NumpyDocString
 
 import activecath
-from activecath import config, design
+from activecath.design import files as config, catheter as design
 from activecath.models import model_class, model_names
 
 #: Unit suffixes of design-file keys, as the design files spell them, and what they mean.
@@ -115,9 +115,9 @@ def design_file_page() -> str:
         "# Design-file reference",
         "",
         "A design file is TOML. Every key carries its unit in its name (`length_mm`); activecath "
-        "converts to SI on reading (`activecath.units`), and unknown keys are errors, so a typo is "
+        "converts to SI on reading (`activecath.design.units`), and unknown keys are errors, so a typo is "
         "never silently ignored. This page is generated from the schema "
-        "(`activecath.config.DesignSpec`) and the docstrings of the SI dataclasses each key becomes, "
+        "(`activecath.design.files.DesignSpec`) and the docstrings of the SI dataclasses each key becomes, "
         "every time the documentation is built. Values are in the unit of the *unit* column."
         "",
     ]

@@ -21,16 +21,16 @@ __version__ = "0.1.0"
 
 #: Public name -> the module that defines it.
 _EXPORTS: dict[str, str] = {
-    "DEFAULT_DESIGN": "config",
-    "DesignError": "config",
-    "catheter_to_toml": "config",
-    "design_names": "config",
-    "load_design": "config",
-    "Backbone": "design",
-    "Catheter": "design",
-    "Material": "design",
-    "Section": "design",
-    "Wire": "design",
+    "DEFAULT_DESIGN": "design.files",
+    "DesignError": "design.files",
+    "catheter_to_toml": "design.files",
+    "design_names": "design.files",
+    "load_design": "design.files",
+    "Backbone": "design.catheter",
+    "Catheter": "design.catheter",
+    "Material": "design.catheter",
+    "Section": "design.catheter",
+    "Wire": "design.catheter",
     "available_models": "models",
     "get_model": "models",
     "model_class": "models",
@@ -44,15 +44,15 @@ _EXPORTS: dict[str, str] = {
     "ModelUnavailableError": "models.base",
     "Shape": "models.base",
     "SolverInfo": "models.base",
-    "ik": "ik",
-    "IKResult": "ik",
-    "workspace": "workspace",
-    "Tracker": "design",
+    "ik": "kinematics.ik",
+    "IKResult": "kinematics.ik",
+    "workspace": "kinematics.workspace",
+    "Tracker": "design.catheter",
     "WireFriction": "models.base",
-    "Recording": "calibration.recording",
-    "load_recording": "calibration.recording",
-    "replay": "calibration.replay",
-    "calibrate": "calibration.pipeline",
+    "Recording": "studies.calibration.recording",
+    "load_recording": "studies.calibration.recording",
+    "replay": "studies.calibration.replay",
+    "calibrate": "studies.calibration.pipeline",
 }
 
 __all__ = [
@@ -91,13 +91,10 @@ __all__ = [
 ]
 
 if TYPE_CHECKING:  # what static tools see; at run time the names load lazily
-    from . import ik, workspace
-    from .calibration.pipeline import calibrate
-    from .calibration.recording import Recording, load_recording
-    from .calibration.replay import replay
-    from .config import DEFAULT_DESIGN, DesignError, catheter_to_toml, design_names, load_design
-    from .design import Backbone, Catheter, Material, Section, Tracker, Wire
-    from .ik import IKResult
+    from .design.catheter import Backbone, Catheter, Material, Section, Tracker, Wire
+    from .design.files import DEFAULT_DESIGN, DesignError, catheter_to_toml, design_names, load_design
+    from .kinematics import ik, workspace
+    from .kinematics.ik import IKResult
     from .models import available_models, get_model, model_class, model_names
     from .models.base import (
         Actuation,
@@ -111,14 +108,17 @@ if TYPE_CHECKING:  # what static tools see; at run time the names load lazily
         SolverInfo,
         WireFriction,
     )
+    from .studies.calibration.pipeline import calibrate
+    from .studies.calibration.recording import Recording, load_recording
+    from .studies.calibration.replay import replay
 
 
 def lazy_exports(package: str, where: dict[str, str], namespace: dict[str, Any], public: list[str]):
     """PEP 562 ``__getattr__`` and ``__dir__`` for ``package``: name -> submodule in ``where``.
 
     A name is imported from its submodule on first use and then kept in ``namespace``; a name
-    that is its submodule's own (``"ik": "ik"``) is the submodule itself.
-    Shared by this package and :mod:`activecath.report`.
+    that is its submodule's own (``"ik": "kinematics.ik"``) is the submodule itself.
+    Shared by this package and :mod:`activecath.studies.report`.
     """
 
     def __getattr__(name: str) -> Any:
@@ -127,7 +127,7 @@ def lazy_exports(package: str, where: dict[str, str], namespace: dict[str, Any],
         except KeyError:
             raise AttributeError(f"module {package!r} has no attribute {name!r}") from None
         submodule = importlib.import_module(f"{package}.{module}")
-        value = submodule if module == name else getattr(submodule, name)
+        value = submodule if module.rpartition(".")[2] == name else getattr(submodule, name)
         namespace[name] = value
         return value
 

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from activecath.cli import main
+from activecath.cli.app import main
 
 DATA = Path(__file__).parents[1] / "data"
 EXCERPT = DATA / "ftdcr_v6" / "train_excerpt.csv"

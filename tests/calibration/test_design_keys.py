@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import activecath as ac
-from activecath.config import DesignError, catheter_from_dict, catheter_to_toml
+from activecath.design.files import DesignError, catheter_from_dict, catheter_to_toml
 
 
 def _design(**extra):

@@ -16,9 +16,9 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 import activecath as ac
-from activecath.calibration import Recording, RecordingError, load_recording, recording_to_csv, replay
-from activecath.calibration.pipeline import calibrate, half_loop_floor, write_calibration
-from activecath.design import Tracker, replace
+from activecath.design.catheter import Tracker, replace
+from activecath.studies.calibration import Recording, RecordingError, load_recording, recording_to_csv, replay
+from activecath.studies.calibration.pipeline import calibrate, half_loop_floor, write_calibration
 
 DESIGN = Path(__file__).parents[1] / "data" / "one_section_friction.toml"
 TRUE = {"zero_offset_mm": (0.3, -0.2, 0.1), "series_compliance_mm_per_n": 3.0, "friction_coefficient": 0.15,

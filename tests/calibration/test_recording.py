@@ -7,8 +7,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from activecath.calibration import RecordingError, load_recording, recording_to_csv
-from activecath.calibration.ftdcr import FTDCR_V6_SERVOS, recording_from_ftdcr_csv
+from activecath.studies.calibration import RecordingError, load_recording, recording_to_csv
+from activecath.studies.calibration.ftdcr import FTDCR_V6_SERVOS, recording_from_ftdcr_csv
 
 DATA = Path(__file__).parents[1] / "data"
 EXCERPT = DATA / "ftdcr_v6" / "train_excerpt.csv"

@@ -8,7 +8,7 @@ import numpy as np
 from numba import njit
 
 import activecath as ac
-from activecath import cli
+from activecath.cli import solve as cli_solve
 from activecath.models._compile_clock import compile_seconds, progress
 
 
@@ -62,11 +62,11 @@ def test_progress_line_says_kernels_are_compiling_once():
 
 def test_solve_line_reports_compile_time_and_iterations_apart(capsys):
     shape = ac.get_model("cosserat", "liu2020").solve(ac.Actuation(tensions=[5.0, 0, 0]))
-    cli._print_shape(shape.with_info(compile_time=21.46, solve_time=0.0031))
+    cli_solve._print_shape(shape.with_info(compile_time=21.46, solve_time=0.0031))
     first = capsys.readouterr().out.splitlines()[0]
     assert "(3.100 ms, " in first and "numba kernels compiled first, once: 21.5 s, not counted" in first
-    cli._print_shape(shape.with_info(iterations=0, compile_time=0.0))
+    cli_solve._print_shape(shape.with_info(iterations=0, compile_time=0.0))
     first = capsys.readouterr().out.splitlines()[0]
     assert "0 iterations: the starting guess met the tolerance" in first and "compiled" not in first
-    cli._print_shape(shape.with_info(iterations=4))
+    cli_solve._print_shape(shape.with_info(iterations=4))
     assert "4 iterations)" in capsys.readouterr().out.splitlines()[0]

@@ -11,6 +11,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import activecath as ac
+from activecath.design.routing import polyline_length
+from activecath.design.units import DEG, MM
 from activecath.models import _gate
 from activecath.models.constant_curvature import (
     ConstantCurvatureBatch,
@@ -18,8 +20,6 @@ from activecath.models.constant_curvature import (
     paper_bend_from_wire_lengths,
     wire_displacements_from_bend,
 )
-from activecath.routing import polyline_length
-from activecath.units import DEG, MM
 
 NAN = math.nan
 

@@ -13,8 +13,8 @@ import numpy as np
 import pytest
 
 import activecath as ac
-from activecath.inverse import inverse
-from activecath.units import DEG
+from activecath.design.units import DEG
+from activecath.kinematics.inverse import inverse
 
 STRICT = True  # every registered model must be importable: all engines are hard dependencies
 

@@ -19,11 +19,11 @@ from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 
 import activecath as ac
-from activecath.design import Backbone, Catheter, Material, Section, Wire, replace
+from activecath.design.catheter import Backbone, Catheter, Material, Section, Wire, replace
+from activecath.design.routing import wire_face_arc_lengths
 from activecath.models.base import ConvergenceError, ModelInputError
 from activecath.models.disk import DiskModel
 from activecath.models.disk._problem import DiskProblem
-from activecath.routing import wire_face_arc_lengths
 
 warnings.filterwarnings("ignore", category=Warning, module="numba")
 

@@ -16,7 +16,8 @@ from scipy.integrate import quad, solve_ivp
 from scipy.optimize import brentq
 
 import activecath as ac
-from activecath.geometry import rotation_from_bend
+from activecath.design.geometry import rotation_from_bend
+from activecath.design.units import DEG, MM
 from activecath.models.large_deflection import (
     EquivalentBar,
     LargeDeflectionModel,
@@ -25,7 +26,6 @@ from activecath.models.large_deflection import (
     paper_moment_arm,
 )
 from activecath.models.large_deflection._elastica import _amplitude, _ellip_e, _ellip_f
-from activecath.units import DEG, MM
 
 NAN = float("nan")
 READINGS = ["per_unit", "whole"]

@@ -25,7 +25,9 @@ from scipy.optimize import root
 from scipy.spatial.transform import Rotation
 
 import activecath as ac
-from activecath.design import Backbone, Catheter, Material, Section, Wire
+from activecath.design.catheter import Backbone, Catheter, Material, Section, Wire
+from activecath.design.routing import polyline_length, wire_face_arc_lengths
+from activecath.design.units import DEG, GPA, MM
 from activecath.models import _gate
 from activecath.models.multibody import (
     MjcfExport,
@@ -40,8 +42,6 @@ from activecath.models.multibody import (
     mjcf_from_catheter,
     simulate_pull,
 )
-from activecath.routing import polyline_length, wire_face_arc_lengths
-from activecath.units import DEG, GPA, MM
 
 NAN = math.nan
 

@@ -16,7 +16,7 @@ def small_sweep(tmp_path_factory) -> Path:
 @pytest.fixture(scope="session")
 def reference_run(small_sweep, tmp_path_factory):
     """An uninterrupted run of SMALL_SWEEP on an in-process LocalCluster (two processes)."""
-    from activecath.sweep import run_sweep
+    from activecath.studies.sweep import run_sweep
 
     out = tmp_path_factory.mktemp("reference")
     summary = run_sweep(small_sweep, out, workers=2, progress=False, log=lambda line: None)

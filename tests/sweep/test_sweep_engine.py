@@ -19,7 +19,7 @@ import pandas as pd
 import pytest
 from sweep_cases import SMALL_EXPECTED, SMALL_INVALID
 
-from activecath.sweep import run_sweep
+from activecath.studies.sweep import run_sweep
 
 pytestmark = pytest.mark.slow  # worker processes start and import activecath (a few s per run)
 
@@ -167,7 +167,7 @@ def _lock_held(out: Path) -> bool:
     """True when some process holds the folder's writer lock (probed without keeping it)."""
     import fcntl
 
-    from activecath.sweep.store import LOCK_NAME
+    from activecath.studies.sweep.store import LOCK_NAME
 
     path = out / LOCK_NAME
     if not path.exists():

@@ -7,8 +7,8 @@ import json
 
 from sweep_cases import write
 
-from activecath.cli import main
-from activecath.sweep import engine, solve
+from activecath.cli.app import main
+from activecath.studies.sweep import engine, solve
 
 SWEEP = """
 name = "three"

@@ -9,9 +9,9 @@ import pytest
 from sweep_cases import write
 
 import activecath as ac
-from activecath.sweep import plan, read_sweep
-from activecath.sweep.solve import result_schema, solve_batch
-from activecath.units import DEG, MM
+from activecath.design.units import DEG, MM
+from activecath.studies.sweep import plan, read_sweep
+from activecath.studies.sweep.solve import result_schema, solve_batch
 
 TEMPLATE = """
 name = "t"

@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 from sweep_cases import SMALL_EXPECTED, SMALL_SWEEP, write
 
-from activecath.cli import main
-from activecath.sweep import plan, read_sweep
-from activecath.sweep.points import column_name, parse_path, samples, set_field
-from activecath.sweep.spec import Range, SweepError
+from activecath.cli.app import main
+from activecath.studies.sweep import plan, read_sweep
+from activecath.studies.sweep.points import column_name, parse_path, samples, set_field
+from activecath.studies.sweep.spec import Range, SweepError
 
 BASE = """
 name = "t"
@@ -176,7 +176,7 @@ def test_sweep_json_records_the_file_and_the_count(tmp_path, capsys):
 
 
 def test_resume_solves_whole_missing_batches_and_the_rest_of_a_partial_one(tmp_path):
-    from activecath.sweep.engine import _pending
+    from activecath.studies.sweep.engine import _pending
 
     the_plan = _plan(tmp_path, SMALL_SWEEP)
     first, second, third = the_plan.batches[:3]

@@ -7,8 +7,8 @@ import json
 import pyarrow as pa
 import pytest
 
-from activecath.sweep.spec import SweepError
-from activecath.sweep.store import ResultStore
+from activecath.studies.sweep.spec import SweepError
+from activecath.studies.sweep.store import ResultStore
 
 
 def _table(ids):

@@ -15,9 +15,14 @@ import numpy as np
 import pytest
 
 from activecath import Actuation, get_model, load_design
-from activecath.cli import main
-from activecath.vessels import phantom
-from activecath.vessels._design_for import CLEARANCE_PER_SIDE, NITI_STRAIN_LIMIT, STAINLESS_304, WIRE_SAFETY_FACTOR
+from activecath.cli.app import main
+from activecath.studies.vessels import phantom
+from activecath.studies.vessels._design_for import (
+    CLEARANCE_PER_SIDE,
+    NITI_STRAIN_LIMIT,
+    STAINLESS_304,
+    WIRE_SAFETY_FACTOR,
+)
 
 MM = 1e-3
 DEG = math.pi / 180

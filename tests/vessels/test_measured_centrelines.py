@@ -15,9 +15,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from activecath.cli import main
-from activecath.vessels import VesselError, load_vessel, save_vessel
-from activecath.vessels._fitting import RESIDUAL_FRACTION, estimate_noise
+from activecath.cli.app import main
+from activecath.studies.vessels import VesselError, load_vessel, save_vessel
+from activecath.studies.vessels._fitting import RESIDUAL_FRACTION, estimate_noise
 
 MM = 1e-3
 DATA = Path(__file__).parent / "data"
@@ -155,7 +155,7 @@ def test_csv_save_says_what_it_drops(tmp_path, truth):
 
 
 def test_target_mm_on_an_unlabelled_vessel(measured, capsys, tmp_path):
-    from activecath.vessels._vessel import resolve_target
+    from activecath.studies.vessels._vessel import resolve_target
 
     assert resolve_target(measured, target_s=45 * MM) == ("45 mm", 45 * MM)
     assert resolve_target(measured)[0] == "(whole vessel)"

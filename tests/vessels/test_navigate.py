@@ -16,12 +16,12 @@ import numpy as np
 import pytest
 
 from activecath import Actuation, get_model, load_design
-from activecath.cli import main
-from activecath.config import catheter_to_toml
+from activecath.cli.app import main
+from activecath.design.files import catheter_to_toml
 from activecath.models.multibody import LumenObstacle
-from activecath.vessels import Vessel, VesselError, design_for, save_vessel
-from activecath.vessels.navigate import NavigationOptions, navigate
-from activecath.vessels.navigation_files import FILES, load_navigation
+from activecath.studies.vessels import Vessel, VesselError, design_for, save_vessel
+from activecath.studies.vessels.navigate import NavigationOptions, navigate
+from activecath.studies.vessels.navigation_files import FILES, load_navigation
 
 MM = 1e-3
 DEG = math.pi / 180
@@ -303,8 +303,8 @@ def test_the_wall_is_thinned_where_the_bend_is_tight_instead_of_refused():
     """A 2.2 mm bend radius with a 1.1 mm lumen radius: 1 mm tiles would fold over on the inside
     of the bend (1.1 + 1 > 2.2 - the chord's sag); they are made thinner, 0.8 of the room left
     (bend radius - lumen radius), and the run says so. The old fold check refused this vessel."""
-    from activecath.vessels._insertion_path import InsertionPath
-    from activecath.vessels._navigation_run import WALL_FOLD_SHARE, wall_thickness_for
+    from activecath.studies.vessels._insertion_path import InsertionPath
+    from activecath.studies.vessels._navigation_run import WALL_FOLD_SHARE, wall_thickness_for
 
     vessel = _curved(bend_radius=2.2 * MM, angle_deg=60.0)
     vessel = Vessel(name="tight", points=vessel.points, radii=np.full(len(vessel.points), 1.1 * MM))
@@ -346,7 +346,7 @@ def test_an_insertion_blocked_by_the_push_limit_is_not_reached_and_says_where(ph
 def test_wire_colours_are_distinct():
     """One colour per wire, none repeated (the figure's tensions panel; 12 wires used to repeat
     wires 1 and 2 as 11 and 12)."""
-    from activecath.vessels._navigation_plots import wire_colours
+    from activecath.studies.vessels._navigation_plots import wire_colours
 
     for n in (3, 10, 12, 15, 36):
         colours = [tuple(round(c, 6) for c in rgba) for rgba in wire_colours(n)]

@@ -21,9 +21,9 @@ import numpy as np
 import pytest
 
 from activecath.models.base import SolverInfo
-from activecath.vessels import Vessel, design_for
-from activecath.vessels._navigation_run import Run
-from activecath.vessels.navigate import NavigationOptions
+from activecath.studies.vessels import Vessel, design_for
+from activecath.studies.vessels._navigation_run import Run
+from activecath.studies.vessels.navigate import NavigationOptions
 
 MM = 1e-3
 DEG = math.pi / 180

@@ -8,9 +8,9 @@ import math
 import numpy as np
 import pytest
 
-from activecath.cli import main
-from activecath.vessels import phantom, phantom_names
-from activecath.vessels._phantoms import RECIPES, build_phantom
+from activecath.cli.app import main
+from activecath.studies.vessels import phantom, phantom_names
+from activecath.studies.vessels._phantoms import RECIPES, build_phantom
 
 MM = 1e-3
 
@@ -62,7 +62,7 @@ def test_vessels_command_lists_the_phantoms_with_key_numbers(capsys):
 
 
 def test_vessels_command_on_a_file_and_on_a_bad_name(tmp_path, capsys):
-    from activecath.vessels import save_vessel
+    from activecath.studies.vessels import save_vessel
 
     path = tmp_path / "mine.csv"
     save_vessel(phantom("rca"), path)

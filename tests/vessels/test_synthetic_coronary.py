@@ -20,7 +20,7 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from activecath.vessels import STATISTICS, VesselError, synthetic_coronary
+from activecath.studies.vessels import STATISTICS, VesselError, synthetic_coronary
 
 N_SEEDS = 200
 

@@ -9,7 +9,7 @@ import math
 import numpy as np
 import pytest
 
-from activecath.vessels import Vessel, VesselError, load_vessel, phantom, save_vessel
+from activecath.studies.vessels import Vessel, VesselError, load_vessel, phantom, save_vessel
 
 MM = 1e-3
 

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from activecath.vessels import Branch, Segment, Vessel, VesselError
+from activecath.studies.vessels import Branch, Segment, Vessel, VesselError
 
 MM = 1e-3
 
@@ -170,8 +170,8 @@ def test_arc_length_outside_the_vessel_is_refused():
         v.position(v.length * 1.01)
 
 
-@pytest.mark.parametrize("name", ["activecath.vessels._vessel", "activecath.vessels._anatomy",
-                                  "activecath.vessels._synthetic"])
+@pytest.mark.parametrize("name", ["activecath.studies.vessels._vessel", "activecath.studies.vessels._anatomy",
+                                  "activecath.studies.vessels._synthetic"])
 def test_docstring_examples(name):
     result = doctest.testmod(importlib.import_module(name), optionflags=doctest.ELLIPSIS)
     assert result.failed == 0 and result.attempted > 0

@@ -44,7 +44,7 @@ def _wait_for(predicate, timeout: float = 30.0, what: str = "condition"):
 
 
 def test_page_draws_and_a_slider_moves_the_tip(tmp_path):
-    from activecath.units import MM
+    from activecath.design.units import MM
     from activecath.viewer import CatheterViewer
     from activecath.viewer.browser import headless_page, wait_for_client
 

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from activecath import Actuation, get_model
-from activecath.cli import main
-from activecath.units import MM
+from activecath.cli.app import main
+from activecath.design.units import MM
 
 
 def test_view_help_lists_the_flags(capsys):

@@ -10,7 +10,7 @@ import pytest
 
 import activecath
 from activecath import Actuation
-from activecath.units import MM
+from activecath.design.units import MM
 from activecath.viewer.controls import control_ranges, nice_ceiling, readout_markdown
 
 
@@ -56,7 +56,7 @@ def test_readout_numbers_are_the_shapes():
 
 # --- issue 22 item 11: the tension range covers the default maximum; strain in % ---------------
 def test_tension_slider_reaches_the_default_maximum():
-    from activecath.ik import default_max_tensions
+    from activecath.kinematics.ik import default_max_tensions
 
     cat = activecath.load_design("liu2020")
     r = control_ranges(cat)

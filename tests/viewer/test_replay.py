@@ -7,8 +7,8 @@ import json
 import numpy as np
 import pytest
 
-from activecath.cli import main
-from activecath.units import MM
+from activecath.cli.app import main
+from activecath.design.units import MM
 from activecath.viewer import CatheterViewer
 from activecath.viewer.meshes import TUBE_SIDES
 
@@ -19,8 +19,8 @@ pytest.importorskip("pyarrow")
 @pytest.fixture(scope="module")
 def navigation(tmp_path_factory):
     """A short navigation (a 12 mm lead-in and a 30 deg bend) written by the command."""
-    from activecath.config import catheter_to_toml
-    from activecath.vessels import Vessel, design_for, save_vessel
+    from activecath.design.files import catheter_to_toml
+    from activecath.studies.vessels import Vessel, design_for, save_vessel
 
     a = np.linspace(0.0, np.radians(30.0), 25)
     bend = 15 * MM
@@ -45,7 +45,7 @@ def _backbone_centres(viewer, n):
 
 @pytest.mark.slow
 def test_replay_steps_through_the_navigation_in_its_vessel(navigation, capsys):
-    from activecath.vessels.navigation_files import load_navigation
+    from activecath.studies.vessels.navigation_files import load_navigation
 
     data = load_navigation(navigation)
     viewer = CatheterViewer(replay=navigation, port=0)

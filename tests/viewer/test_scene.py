@@ -7,7 +7,7 @@ from scipy.spatial.transform import Rotation
 
 import activecath
 from activecath import Actuation
-from activecath.units import MM
+from activecath.design.units import MM
 from activecath.viewer.meshes import TUBE_SIDES
 
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from activecath.vessels import phantom
+from activecath.studies.vessels import phantom
 from activecath.viewer.overlays import vessel_arrays
 
 
@@ -24,7 +24,7 @@ def test_plain_vessel_is_drawn_in_the_catheter_frame():
     # in the catheter's frame its ostium is at the base and it heads along +z.
     from scipy.spatial.transform import Rotation
 
-    from activecath.vessels import Vessel
+    from activecath.studies.vessels import Vessel
 
     turn = Rotation.from_euler("y", -90, degrees=True).as_matrix()
     moved = Vessel(name="moved", points=lad.points @ turn.T + np.array([0.03, -0.01, 0.02]), radii=lad.radii)

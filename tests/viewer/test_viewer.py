@@ -10,7 +10,7 @@ import pytest
 
 import activecath
 from activecath import Actuation
-from activecath.units import MM
+from activecath.design.units import MM
 from activecath.viewer import CatheterViewer
 from activecath.viewer.meshes import TUBE_SIDES
 
@@ -132,9 +132,9 @@ def test_vessel_lumen_is_a_tube_of_the_lumen_radius():
 
 def test_vessel_by_name_needs_the_vessels_module():
     try:
-        import activecath.vessels  # noqa: F401
+        import activecath.studies.vessels  # noqa: F401
     except ImportError:
-        with pytest.raises(ValueError, match="activecath.vessels"):
+        with pytest.raises(ValueError, match="activecath.studies.vessels"):
             CatheterViewer("liu2020", "constant_curvature", port=0, vessel="lad")
     else:
         with CatheterViewer("liu2020", "constant_curvature", port=0, vessel="lad") as v:
@@ -142,7 +142,7 @@ def test_vessel_by_name_needs_the_vessels_module():
 
 
 def test_tip_gizmo_drives_the_wires_by_ik(fresh):
-    """activecath.ik behind the gizmo: a reachable target is met and the sliders take the
+    """activecath.kinematics.ik behind the gizmo: a reachable target is met and the sliders take the
     tensions; an unreachable one shows the closest shape and says why."""
     assert fresh.ik is not None
     # A reachable target: where 3 N and 1 N put the tip (an independent forward solve).

@@ -2,7 +2,7 @@
 
 Models are imported on first use, so a missing optional engine (e.g. MuJoCo) affects only the
 model that needs it, and :func:`available_models` can say why: for an engine that an extra
-installs, which one (``pip install 'activecath[multibody]'``, see :mod:`activecath.extras`).
+installs, which one (``pip install 'activecath[multibody]'``, see :mod:`activecath.models.extras`).
 """
 
 from __future__ import annotations
@@ -10,7 +10,7 @@ from __future__ import annotations
 import importlib
 from typing import Any
 
-from ..design import Catheter
+from ..design.catheter import Catheter
 from .base import Model, ModelUnavailableError
 
 __all__ = ["available_models", "get_model", "model_class", "model_names"]
@@ -48,7 +48,7 @@ def model_class(name: str) -> type[Model]:
         module = importlib.import_module(module_name)
         return getattr(module, attr)
     except ImportError as exc:
-        from ..extras import install_hint
+        from .extras import install_hint
 
         hint = install_hint(exc)
         raise ModelUnavailableError(f"model {name!r} is not available: {hint or exc}") from exc
@@ -65,7 +65,7 @@ def get_model(name: str, catheter: Catheter | None = None, **options: Any) -> Mo
         An option or design this model refuses, with the field named; also a numerical failure
         while building it (never a foreign exception: the engine's text stays on the chain).
     """
-    from ..config import load_design
+    from ..design.files import load_design
     from .base import ModelInputError
 
     cls = model_class(name)

@@ -12,7 +12,7 @@ Wire routing
 arc and the Cosserat routing); a path is the offset curve through every sample up to the
 wire's section end. ``"chord"``: the wires run straight between the holes of consecutive
 disks (the disk and multibody models); a path is the polyline through the hole points on
-every disk face the wire passes (:func:`activecath.routing.wire_face_arc_lengths`).
+every disk face the wire passes (:func:`activecath.design.routing.wire_face_arc_lengths`).
 """
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ..routing import poses_at, wire_face_arc_lengths
+from ..design.routing import poses_at, wire_face_arc_lengths
 from .base import Shape, section_bends
 
 __all__ = ["assemble", "curvatures_from_frames", "default"]

@@ -46,7 +46,7 @@ def pose_at(shape: Shape, at: float | None) -> tuple[NDArray[np.float64], NDArra
     """The tip pose, or the backbone pose at arc length ``at`` (m)."""
     if at is None:
         return shape.tip_position, shape.tip_rotation
-    from ..routing import poses_at
+    from ..design.routing import poses_at
 
     L = shape.catheter.length
     if not (math.isfinite(at) and 0.0 <= at <= L):

@@ -28,9 +28,9 @@ from typing import Any, ClassVar, Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..design import Catheter
-from ..geometry import bend_from_rotation
-from ..units import DEG, MM, MS
+from ..design.catheter import Catheter
+from ..design.geometry import bend_from_rotation
+from ..design.units import DEG, MM, MS
 
 __all__ = [
     "DERIVED_FIELDS",
@@ -1042,7 +1042,7 @@ class Model(ABC):
     def inverse_bend(self, targets: Sequence[BendTarget], **kwargs: Any) -> InverseSolution:
         """Actuation that reaches per-section targets; closed form where the model has one.
 
-        The generic numerical inverse for any model is :func:`activecath.inverse.inverse`.
+        The generic numerical inverse for any model is :func:`activecath.kinematics.inverse.inverse`.
         """
         raise NotImplementedError(f"model {self.name!r} has no closed-form inverse")
 

@@ -30,12 +30,12 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..config import load_design
-from ..design import Catheter
-from ..fileio import write_bytes_atomic
+from ..design.catheter import Catheter
+from ..design.fileio import write_bytes_atomic
+from ..design.files import load_design
+from ..design.units import DEG, MM, NMM
 from ..models import available_models, get_model, model_names
 from ..models.base import Actuation, ConvergenceError, Model, Shape
-from ..units import DEG, MM, NMM
 from . import export, overlays
 from .controls import control_ranges, readout_markdown, tension_step
 from .scene import GHOST_COLORS, SCENE_UNIT, CatheterScene, SceneStyle
@@ -46,9 +46,9 @@ TENSION, PULL = "tension (N)", "pull (mm)"
 
 
 def ik_module():
-    """:mod:`activecath.ik` (None where it cannot be imported)."""
+    """:mod:`activecath.kinematics.ik` (None where it cannot be imported)."""
     try:
-        from .. import ik
+        from ..kinematics import ik
     except ImportError:
         return None
     return ik if hasattr(ik, "solve") else None
@@ -83,7 +83,7 @@ class CatheterViewer:
     port : int
         TCP port; 0 lets the system choose (see :attr:`port`).
     vessel : str, path or Vessel, optional
-        A vessel (phantom name, file, or :class:`activecath.vessels.Vessel`) to draw as a
+        A vessel (phantom name, file, or :class:`activecath.studies.vessels.Vessel`) to draw as a
         translucent lumen.
     workspace : path, optional
         An ``activecath workspace`` output folder to draw as a point cloud.
@@ -322,7 +322,7 @@ class CatheterViewer:
             self.vessel_box = gui.add_checkbox("vessel lumen", True, visible=self._vessel is not None)
             self.vessel_box.on_update(lambda _e: setattr(self.vessel_mesh, "visible", self.vessel_box.value))
             self.ik_box = gui.add_checkbox("tip gizmo (IK)", False, visible=self.ik is not None,
-                                           hint="drag the gizmo: the wires follow (activecath.ik)")
+                                           hint="drag the gizmo: the wires follow (activecath.kinematics.ik)")
             self.ik_box.on_update(lambda _e: self.set_gizmo(self.ik_box.value))
         self.gizmo = None
         with gui.add_folder("Export"):
@@ -596,7 +596,7 @@ class CatheterViewer:
     _gizmo_dragging = False
 
     def set_gizmo(self, on: bool) -> None:
-        """Show a draggable tip target whose moves solve :func:`activecath.ik.solve`."""
+        """Show a draggable tip target whose moves solve :func:`activecath.kinematics.ik.solve`."""
         if self.ik is None:
             return
         if not on:
@@ -618,7 +618,7 @@ class CatheterViewer:
         the solver found is shown with its reason.
         """
         if self.ik is None:
-            raise ValueError("tip targets need activecath.ik, which this installation does not have")
+            raise ValueError("tip targets need activecath.kinematics.ik, which this installation does not have")
         target = np.asarray(position, dtype=np.float64)
         with self._lock:
             try:

@@ -11,9 +11,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from ..design import Catheter
+from ..design.catheter import Catheter
+from ..design.units import DEG, MM, MS, NMM
 from ..models.base import Shape
-from ..units import DEG, MM, MS, NMM
 
 __all__ = ["ControlRanges", "control_ranges", "nice_ceiling", "readout_markdown", "tension_step"]
 
@@ -49,7 +49,7 @@ class ControlRanges:
     Attributes
     ----------
     tension : ndarray, shape (n_wires,)
-        N: the default maximum tension of :func:`activecath.ik.default_max_tensions` (the
+        N: the default maximum tension of :func:`activecath.kinematics.ik.default_max_tensions` (the
         wire's ``max_tension`` where the design gives one, else the tension that alone bends
         the catheter by 180 deg), up to the next multiple of :func:`tension_step`, so that the
         slider reaches every tension ``ik`` may use.
@@ -71,7 +71,7 @@ class ControlRanges:
 
 def control_ranges(catheter: Catheter) -> ControlRanges:
     """Slider ranges for ``catheter`` (see :class:`ControlRanges`)."""
-    from ..ik import default_max_tensions
+    from ..kinematics.ik import default_max_tensions
 
     top = default_max_tensions(catheter)  # the one definition of a wire's default maximum
     step = np.array([tension_step(t) for t in top])

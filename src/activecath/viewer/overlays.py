@@ -1,7 +1,7 @@
 """What the viewer can show beside the catheter: a workspace point cloud and a vessel lumen.
 
 Both come from other parts of activecath that may not be installed or written yet
-(``activecath workspace`` writes the point cloud, :mod:`activecath.vessels` loads vessels); each
+(``activecath workspace`` writes the point cloud, :mod:`activecath.studies.vessels` loads vessels); each
 loader raises a one-line :class:`ValueError` naming what is missing.
 """
 
@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from ..units import MM
+from ..design.units import MM
 
 __all__ = ["load_vessel_lumen", "load_workspace_points", "vessel_arrays"]
 
@@ -66,7 +66,7 @@ def load_workspace_points(directory: str | os.PathLike[str]) -> tuple[NDArray[np
 
 def vessel_arrays(vessel, *, in_catheter_frame: bool = False,
                   spacing: float = 2.5e-4) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Centreline points (n, 3) and lumen radii (n,), m, of a :mod:`activecath.vessels` vessel.
+    """Centreline points (n, 3) and lumen radii (n,), m, of a :mod:`activecath.studies.vessels` vessel.
 
     The vessel's own centreline (its spline, smoothed if it was: not the raw measured points)
     every ``spacing`` m. ``in_catheter_frame``: in the catheter's base frame, its base plate at
@@ -88,15 +88,15 @@ def vessel_arrays(vessel, *, in_catheter_frame: bool = False,
 
 
 def load_vessel_lumen(name_or_path: str | os.PathLike[str]):
-    """A vessel by phantom name or file path, through :func:`activecath.vessels.load_vessel`.
+    """A vessel by phantom name or file path, through :func:`activecath.studies.vessels.load_vessel`.
 
     Raises
     ------
     ValueError
-        :mod:`activecath.vessels` is not part of this installation, or the vessel cannot be read.
+        :mod:`activecath.studies.vessels` is not part of this installation, or the vessel cannot be read.
     """
     try:
-        from .. import vessels
+        from ..studies import vessels
     except ImportError:
-        raise ValueError("--vessel needs activecath.vessels, which this installation does not have") from None
+        raise ValueError("--vessel needs activecath.studies.vessels, which this installation does not have") from None
     return vessels.load_vessel(name_or_path)

@@ -1,7 +1,7 @@
 """Replay of an ``activecath navigate`` folder in the viewer: the catheter step by step in its vessel.
 
 ``activecath view --replay DIR`` (or ``CatheterViewer(replay=DIR)``) reads the folder with
-:func:`activecath.vessels.navigation_files.load_navigation`: the design, the vessel and every
+:func:`activecath.studies.vessels.navigation_files.load_navigation`: the design, the vessel and every
 step's multibody shape in the vessel's frame. The scene then draws the vessel lumen (and the
 straight guide before the ostium) with the catheter where the navigation put it; a *Replay*
 panel holds a step slider, a play toggle (10 steps a second, looping) and the step's numbers
@@ -24,14 +24,14 @@ PLAY_INTERVAL = 0.1  #: s between steps while playing
 
 
 def load_replay(replay: Any):
-    """A :class:`~activecath.vessels.navigation_files.NavigationReplay` from a folder (or itself).
+    """A :class:`~activecath.studies.vessels.navigation_files.NavigationReplay` from a folder (or itself).
 
     Raises
     ------
     ValueError
         Not a navigation folder (the message names the missing file).
     """
-    from ..vessels.navigation_files import NavigationReplay, load_navigation
+    from ..studies.vessels.navigation_files import NavigationReplay, load_navigation
 
     if isinstance(replay, NavigationReplay):
         return replay
@@ -74,7 +74,7 @@ class ReplayControls:
 
     def show(self, k: int) -> None:
         """Draw step ``k`` (clipped to the steps there are)."""
-        from ..vessels.navigation_files import replay_readout
+        from ..studies.vessels.navigation_files import replay_readout
 
         k = int(np.clip(k, 0, self.data.steps - 1))
         self.step = k

@@ -22,9 +22,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from ..design import Catheter
+from ..design.catheter import Catheter
+from ..design.units import MM
 from ..models.base import Shape
-from ..units import MM
 from . import meshes
 
 __all__ = ["GHOST_COLORS", "SCENE_UNIT", "CatheterScene", "SceneStyle", "tension_colors", "wxyz_from_matrix"]

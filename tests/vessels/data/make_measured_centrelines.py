@@ -3,7 +3,7 @@
 Every file is deterministic (seeded). Geometry and its sources:
 
 - ``lad_measured.csv`` -- a LAD-like path as a clinical segmentation exports it: the synthetic LAD
-  of seed 0 (``activecath.vessels.synthetic_coronary``: diameters of Dodge et al. 1992, left
+  of seed 0 (``activecath.studies.vessels.synthetic_coronary``: diameters of Dodge et al. 1992, left
   main and bifurcation angle of Medrano-Gracia et al. 2016, tortuosity after Zhu et al.), points
   every 0.5 mm, Gaussian noise of 0.15 mm on every coordinate and 0.10 mm on the radius (the
   0.1-0.2 mm of coronary CTA segmentations, voxels about 0.4 mm), rounded to 0.1 um, no
@@ -28,7 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
-from activecath.vessels import save_vessel, synthetic_coronary
+from activecath.studies.vessels import save_vessel, synthetic_coronary
 
 HERE = Path(__file__).parent
 POINT_NOISE_MM = 0.15

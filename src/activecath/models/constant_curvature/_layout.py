@@ -32,8 +32,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from ...design import Catheter
-from ...routing import wire_face_arc_lengths
+from ...design.catheter import Catheter
+from ...design.routing import wire_face_arc_lengths
 
 __all__ = ["Layout", "build_layout"]
 

@@ -15,9 +15,9 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ...design import Catheter
-from ...geometry import bend_vector
-from ...units import MM
+from ...design.catheter import Catheter
+from ...design.geometry import bend_vector
+from ...design.units import MM
 from ..base import (
     DISPLACEMENT,
     TENSION,

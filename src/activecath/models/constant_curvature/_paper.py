@@ -12,8 +12,8 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ...design import Catheter
-from ...geometry import bend_vector
+from ...design.catheter import Catheter
+from ...design.geometry import bend_vector
 
 __all__ = [
     "bend_from_wire_displacements",

@@ -94,7 +94,7 @@ from typing import Literal
 import numpy as np
 from numpy.typing import NDArray
 
-from ...design import Catheter
+from ...design.catheter import Catheter
 from .. import _rod_kernels as RK
 from .. import _strategy as S
 from .._assemble import assemble
@@ -679,7 +679,7 @@ class CosseratModel(Model):
         redo |= self._batch_needs_full_gate(strain, T, tip_p)
         # per-section bends from the frames at the section ends (base frame = identity)
         prev = np.concatenate([np.broadcast_to(np.eye(3), (B, 1, 3, 3)), sec_R[:, :-1]], axis=1)
-        from ...geometry import bend_from_rotation
+        from ...design.geometry import bend_from_rotation
 
         theta, beta = bend_from_rotation(np.einsum("bkji,bkjl->bkil", prev, sec_R))
         shortening = self._straight[None, :] - lengths

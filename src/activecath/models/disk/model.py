@@ -14,7 +14,7 @@ Assumptions
   and untwisted when unloaded), integrated by the shared segment kernel
   (:mod:`._rod_kernels`, RK4, ``gap_steps`` steps per gap).
 - A guided wire is a sequence of straight chords between the holes of consecutive disks (the
-  faces of :func:`activecath.routing.wire_face_arc_lengths`), straight along the disk normal
+  faces of :func:`activecath.design.routing.wire_face_arc_lengths`), straight along the disk normal
   inside a thick disk's hole, ending at the upper face of its section's last disk. An
   unguided wire (``guided = false``) is one straight chord from the base plate's hole to its
   end disk's lower-face hole; it does not touch the disks in between. Below the base plate
@@ -108,9 +108,9 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ...design import Catheter
-from ...geometry import arc_poses
-from ...routing import wire_face_arc_lengths
+from ...design.catheter import Catheter
+from ...design.geometry import arc_poses
+from ...design.routing import wire_face_arc_lengths
 from .. import _strategy as S
 from .._assemble import assemble
 from ..base import (

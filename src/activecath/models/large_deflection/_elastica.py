@@ -15,7 +15,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.optimize import brentq
 from scipy.special import ellipeinc, ellipj, ellipk, ellipkinc
 
-from ...geometry import rotation_from_bend
+from ...design.geometry import rotation_from_bend
 
 __all__ = [
     "EquivalentBar",

@@ -11,9 +11,9 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.optimize import brentq
 
-from ...design import Catheter
-from ...geometry import bend_vector
-from ...routing import wire_paths as routed_wire_paths
+from ...design.catheter import Catheter
+from ...design.geometry import bend_vector
+from ...design.routing import wire_paths as routed_wire_paths
 from .._assemble import assemble
 from ..base import (
     Actuation,

@@ -28,7 +28,7 @@ The chain (what :class:`~activecath.models.multibody.MultibodyModel` simulates)
   base plate's: the backbone point at s = 0).
 - Wires are spatial tendons through sites at their hole points: on both faces of every disk
   they pass (guided) or of the base plate and the end disk only (unguided), the same hole
-  points as :func:`activecath.routing.wire_face_arc_lengths`. Between sites a tendon is
+  points as :func:`activecath.design.routing.wire_face_arc_lengths`. Between sites a tendon is
   straight and frictionless (MuJoCo has no capstan friction on tendons).
 
 Masses and inertias
@@ -71,8 +71,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ...design import Catheter
-from ...routing import wire_face_arc_lengths
+from ...design.catheter import Catheter
+from ...design.routing import wire_face_arc_lengths
 
 __all__ = ["ChainLayout", "ChainSize", "chain_layout", "chain_size", "dof_for_memory"]
 

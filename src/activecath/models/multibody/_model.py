@@ -94,7 +94,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation
 
-from ...design import Catheter
+from ...design.catheter import Catheter
 from ..base import (
     DISPLACEMENT,
     TENSION,

@@ -1,0 +1,670 @@
+"""The iteration behind :mod:`activecath.kinematics.ik`: scales, forward evaluations, the two phases of one
+target, and starting points. See :mod:`activecath.kinematics.ik` for the method.
+
+Units: tensions in natural tensions ``EI / (r L)`` (``Task.tension_scale``), tip errors in
+catheter lengths (the tangent's in rad, weighed by ``direction_weight``). Evaluators give the tip
+and its Jacobian for rows of tensions: :class:`TipEvaluator` through ``Model.solve_tip`` (or a
+plain, gated ``Model.solve`` where only a check is needed), :class:`BatchEvaluator` through
+forward differences of one ``Model.solve_batch`` call.
+
+One target (:func:`solve_target`)
+---------------------------------
+1. :func:`reach`: Levenberg-Marquardt with no least-tension term (the damping anchors the open
+   directions), in a trust region on the tensions (gain ratio of actual to predicted decrease);
+   every iteration first looks at the full step with the least-tension term (no damping), and
+   where it is short and predicted to land within the tolerance it is the last step.
+2. :func:`polish`, when the tip is within the tolerance but tension is left along the open
+   directions: :func:`_linear_polish` (full least-tension steps, their open-direction move in a
+   trust region, a filter on tension and tip error), then SLSQP on the independent task rows
+   where the solution set curves.
+
+The one-step linear algebra is :func:`activecath.kinematics._ik_step.bounded_steps`; the batched reach for
+many targets side by side is :mod:`activecath.kinematics._ik_batch`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..models.base import Actuation, ConvergenceError, Model, Shape
+from ._ik_seeds import bend_per_tension, seed_table
+from ._ik_step import bounded_steps
+
+__all__ = ["BATCH_MODELS", "BatchEvaluator", "Evaluation", "Outcome", "Point", "Settings", "Task",
+           "TipEvaluator", "checked_solve", "cold_starts", "solve_target"]
+
+#: Weight of the least-tension term (tensions in natural units, tip error in catheter lengths).
+LEAST_TENSION_WEIGHT = 1e-6
+#: A row is done when no tension would move by more than this (natural tension units).
+TENSION_STEP_TOLERANCE = 1e-3
+#: Least damping of the reach phase, relative to the Jacobian's scale (it only makes the step
+#: unique: the directions the task leaves open stay where they are).
+REACH_DAMPING = 1e-9
+#: A full least-tension step no longer than this (natural units) that lands within the
+#: tolerance ends the iteration (the least-tension optimum to first order in the step: along a
+#: path, the previous target's optimum moved by the path step); a longer one leaves the
+#: least-tension search to :func:`polish`.
+CHECK_STEP = 0.05
+#: Largest tip error (catheter lengths) a least-tension step may leave for the next to correct.
+POLISH_ERROR = 1e-2
+#: Least-tension steps of the bounded step before SLSQP takes over.
+POLISH_STEPS = 8
+#: Forward-difference step of the batch Jacobian, natural tension units.
+BATCH_DIFFERENCE_STEP = 1e-7
+#: Models whose :meth:`~Model.solve_batch` is closed form and vectorized, so that a batch of
+#: forward differences costs less than one Python-level solve.
+BATCH_MODELS = frozenset({"constant_curvature"})
+
+SUCCESS, POLISH, STATIONARY, STALLED, LIMIT, FAILED = range(6)
+
+
+@dataclass(frozen=True, slots=True)
+class Settings:
+    tolerance: float            # m
+    direction_tolerance: float  # rad
+    direction_weight: float     # one rad of tangent error weighs as one catheter length
+    max_iterations: int
+
+
+class Task:
+    """Scales, bounds and targets of one call; tensions in natural units ``EI / (r L)``."""
+
+    def __init__(self, model: Model, upper: NDArray[np.float64], targets: NDArray[np.float64],
+                 directions: NDArray[np.float64] | None, settings: Settings) -> None:
+        cat = model.catheter
+        self.model = model
+        self.n = cat.wire_count
+        self.length = cat.length
+        self.tension_scale = cat.backbone.bending_stiffness / (float(np.mean(cat.wire_radii)) * cat.length)
+        self.upper = upper / self.tension_scale
+        self.targets = targets
+        self.directions = directions
+        self.settings = settings
+
+    def errors(self, positions, directions, idx) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Position error (m) and tangent error (rad) of rows ``idx``."""
+        pos = np.linalg.norm(self.targets[idx] - positions, axis=1)
+        if self.directions is None:
+            return pos, np.zeros(len(idx))
+        return pos, angle_between(self.directions[idx], directions)
+
+    def rows(self, ev: Evaluation, idx: NDArray[np.int64]):
+        """Scaled residual (k, m), Jacobian (k, m, n) and the errors of rows ``idx``; rows that
+        did not evaluate get zeros and infinite errors."""
+        L, T0 = self.length, self.tension_scale
+        k = len(idx)
+        r = [(self.targets[idx] - ev.positions) / L]
+        A = [ev.position_jacobians * (T0 / L)] if ev.position_jacobians is not None else None
+        pos_error, dir_error = self.errors(ev.positions, ev.directions, idx)
+        if self.directions is not None:
+            d, z = self.directions[idx], _unit(ev.directions)
+            tangent = d - np.einsum("ki,ki->k", d, z)[:, None] * z
+            norm = np.linalg.norm(tangent, axis=1)
+            other = np.where(np.abs(z[:, :1]) < 0.9, [[1.0, 0.0, 0.0]], [[0.0, 1.0, 0.0]])
+            fallback = np.cross(z, other)  # exactly opposite: any perpendicular will do
+            fallback /= np.maximum(np.linalg.norm(fallback, axis=1), 1e-300)[:, None]
+            tangent = np.where(norm[:, None] > 1e-300, tangent / np.maximum(norm, 1e-300)[:, None], fallback)
+            w = self.settings.direction_weight
+            r.append(w * dir_error[:, None] * tangent)
+            if A is not None:
+                A.append(w * T0 * ev.direction_jacobians)
+        residual = np.nan_to_num(np.concatenate(r, axis=1))
+        jac = np.nan_to_num(np.concatenate(A, axis=1)) if A is not None else np.zeros((k, residual.shape[1], self.n))
+        bad = ~ev.ok
+        pos_error = np.where(bad | ~np.isfinite(pos_error), np.inf, pos_error)
+        dir_error = np.where(bad | ~np.isfinite(dir_error), np.inf, dir_error)
+        return residual, jac, pos_error, dir_error
+
+    def met(self, pos_error, dir_error) -> NDArray[np.bool_]:
+        s = self.settings
+        return (pos_error <= s.tolerance) & (dir_error <= s.direction_tolerance)
+
+
+def _unit(v: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Rows of ``v`` scaled to unit length (rows of zeros or NaN stay as they are)."""
+    norm = np.linalg.norm(v, axis=1, keepdims=True)
+    return np.divide(v, norm, out=np.array(v, dtype=float), where=norm > 0)
+
+
+def angle_between(d: NDArray[np.float64], z: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Angle (rad) between the rows of ``d`` and ``z``, accurate near 0.
+
+    ``atan2(|d x z|, d . z)`` of the normalized rows, not ``arccos(d . z)``: a tip tangent
+    whose length is off by 3e-8 (an integrated rotation is orthonormal only to its
+    integration's accuracy) puts ``arccos`` 2.5e-4 rad off at zero angle, far above a
+    1e-5 rad tolerance, and the iteration would chase an error that is not there.
+    """
+    d, z = _unit(d), _unit(z)
+    return np.arctan2(np.linalg.norm(np.cross(d, z), axis=1), np.einsum("ki,ki->k", d, z))
+
+
+# --- forward evaluations -----------------------------------------------------------------------
+@dataclass(slots=True)
+class Evaluation:
+    """Forward solves of k rows: tip positions (k, 3), tangents (k, 3), their Jacobians w.r.t.
+    the tensions (k, 3, n) or None, which converged, why not, warm-start states, and per row
+    the forward check when the evaluation was one (sequential: (Shape, reason); batch:
+    (displacements, converged, reason))."""
+
+    positions: NDArray[np.float64]
+    directions: NDArray[np.float64]
+    position_jacobians: NDArray[np.float64] | None
+    direction_jacobians: NDArray[np.float64] | None
+    ok: NDArray[np.bool_]
+    reasons: list[str]
+    states: list[Any]
+    checks: list[Any]
+
+    def store(self, b: int, new: Evaluation, j: int) -> None:
+        """Row b becomes row j of ``new``."""
+        self.positions[b], self.directions[b] = new.positions[j], new.directions[j]
+        if self.position_jacobians is not None and new.position_jacobians is not None:
+            self.position_jacobians[b] = new.position_jacobians[j]
+            self.direction_jacobians[b] = new.direction_jacobians[j]
+        self.ok[b] = new.ok[j]
+        self.reasons[b] = new.reasons[j]
+        self.states[b] = new.states[j]
+        self.checks[b] = new.checks[j]
+
+
+def _skew(v: NDArray[np.float64]) -> NDArray[np.float64]:
+    out = np.zeros(v.shape[:-1] + (3, 3))
+    out[..., 0, 1], out[..., 0, 2] = -v[..., 2], v[..., 1]
+    out[..., 1, 0], out[..., 1, 2] = v[..., 2], -v[..., 0]
+    out[..., 2, 0], out[..., 2, 1] = -v[..., 1], v[..., 0]
+    return out
+
+
+def checked_solve(model: Model, actuation: Actuation, guess: Any) -> tuple[Shape | None, str]:
+    """(shape, '') for a converged, plausible solve; (shape or None, reason) otherwise."""
+    try:
+        shape = model.solve(actuation, initial_guess=guess, on_failure="flag")
+    except ConvergenceError as exc:
+        return exc.shape, " ".join(str(exc).split())
+    return shape, "" if shape.info.converged else (shape.info.message or "not converged")
+
+
+class TipEvaluator:
+    """One :meth:`Model.solve_tip` per row (Jacobian wanted) or one :meth:`Model.solve` (a
+    check: the gated Shape), each warm-started from the row's previous state."""
+
+    batched = False
+
+    def __init__(self, model: Model) -> None:
+        self.model = model
+        self.count = 0
+
+    def evaluate(self, tensions, states, jacobian: bool) -> Evaluation:
+        k, n = tensions.shape
+        P, Z = np.full((k, 3), np.nan), np.full((k, 3), np.nan)
+        JP = np.full((k, 3, n), np.nan) if jacobian else None
+        JZ = np.full((k, 3, n), np.nan) if jacobian else None
+        ok = np.zeros(k, dtype=bool)
+        reasons, new_states, checks = [""] * k, list(states), [None] * k
+        for b in range(k):
+            actuation = Actuation(tensions=tensions[b])
+            self.count += 1
+            if not jacobian:
+                shape, reason = checked_solve(self.model, actuation, states[b])
+                checks[b] = (shape, reason)
+                if shape is not None:
+                    new_states[b] = shape
+                    ok[b] = not reason
+                    P[b], Z[b] = shape.tip_position, shape.tip_rotation[:, 2]
+                reasons[b] = reason
+                continue
+            try:
+                tip = self.model.solve_tip(actuation, initial_guess=states[b])
+            except ConvergenceError as exc:  # e.g. a difference step the plausibility gate refuses
+                reasons[b] = " ".join(str(exc).split())
+                continue
+            ok[b] = bool(tip.converged and np.all(np.isfinite(tip.jacobian)))
+            reasons[b] = tip.reason if tip.converged else (tip.reason or "not converged")
+            if tip.state is not None:
+                new_states[b] = tip.state
+            if ok[b]:
+                P[b], Z[b] = tip.position, tip.rotation[:, 2]
+                JP[b] = tip.jacobian[:3]
+                JZ[b] = -_skew(Z[b]) @ tip.jacobian[3:]  # the tangent turns with dphi: dz = dphi x z
+        return Evaluation(P, Z, JP, JZ, ok, reasons, new_states, checks)
+
+
+class BatchEvaluator:
+    """Forward differences of :meth:`Model.solve_batch`: every row and its n neighbours in one
+    vectorized call (for the closed-form models of :data:`BATCH_MODELS`)."""
+
+    batched = True
+
+    def __init__(self, model: Model, tension_scale: float, upper: NDArray[np.float64]) -> None:
+        self.model = model
+        self.step = BATCH_DIFFERENCE_STEP * tension_scale  # N
+        self.upper = upper  # N
+        self.count = 0
+
+    def evaluate(self, tensions, states, jacobian: bool = True) -> Evaluation:
+        k, n = tensions.shape
+        # forward differences, backward where the step would pass the wire's upper bound
+        h = np.where(tensions + self.step > self.upper, -self.step, self.step)
+        rows = np.repeat(tensions[:, None, :], n + 1, axis=1)
+        rows[:, 1:, :] += h[:, :, None] * np.eye(n)[None]
+        self.count += k  # forward evaluations (each with its n difference neighbours)
+        result = self.model.solve_batch(tensions=rows.reshape(-1, n))
+        frames = batch_tips(self.model, result).reshape(k, n + 1, 3, 4)
+        positions, tangents = frames[..., 3], frames[..., 2]
+        p0, z0 = positions[:, 0], tangents[:, 0]
+        JP = np.swapaxes((positions[:, 1:] - p0[:, None]) / h[:, :, None], 1, 2)
+        JZ = np.swapaxes((tangents[:, 1:] - z0[:, None]) / h[:, :, None], 1, 2)
+        converged = np.asarray(result.converged, dtype=bool).reshape(k, n + 1)
+        ok = converged.all(axis=1) & np.all(np.isfinite(JP), axis=(1, 2))
+        why = getattr(result, "reasons", None)
+        reasons = ["" if ok[b] else ((why[b * (n + 1)] if why is not None else "")
+                                     or "a forward solve next to these tensions did not converge")
+                   for b in range(k)]
+        displacements = np.asarray(result.displacements).reshape(k, n + 1, n)[:, 0]
+        base_reasons = [("" if converged[b, 0] else reasons[b]) for b in range(k)]
+        checks = [(displacements[b], bool(converged[b, 0]), base_reasons[b]) for b in range(k)]
+        return Evaluation(p0, z0, JP, JZ, ok, reasons, list(states), checks)
+
+
+def batch_tips(model: Model, result: Any) -> NDArray[np.float64]:
+    """Tip frames of a batch as (B, 3, 4): ``[R | p]``."""
+    if hasattr(result, "tip_positions"):
+        return np.concatenate([result.tip_rotations, result.tip_positions[:, :, None]], axis=2)
+    # Transitional: constant_curvature's batch before it returned the generic BatchResult
+    # (it has bend vectors and a vectorized ``poses``); delete once that model's batch is merged.
+    b = np.asarray(result.bend_vectors)
+    p, R = model.poses(b, np.array([model.catheter.length]))
+    return np.concatenate([R[:, 0], p[:, 0, :, None]], axis=2)
+
+
+# --- the iteration -----------------------------------------------------------------------------
+@dataclass(slots=True)
+class Point:
+    """One evaluated point of one target: tensions (natural units), the evaluation (one row),
+    scaled residual (m,) and Jacobian (m, n), the tip's errors (m, rad)."""
+
+    x: NDArray[np.float64]
+    ev: Evaluation
+    r: NDArray[np.float64]
+    A: NDArray[np.float64]
+    pe: float
+    de: float
+
+    @property
+    def ok(self) -> bool:
+        return bool(self.ev.ok[0])
+
+    @property
+    def has_jacobian(self) -> bool:
+        return self.ev.position_jacobians is not None
+
+    @property
+    def state(self) -> Any:
+        return self.ev.states[0]
+
+    @property
+    def norm2(self) -> float:
+        return float(self.x @ self.x)
+
+
+@dataclass(slots=True)
+class Outcome:
+    """Where the iteration of one target ended."""
+
+    point: Point
+    status: int
+    iterations: int
+    reason: str = ""
+
+
+def evaluate_point(task: Task, evaluator, row: int, x, state, jacobian: bool = True) -> Point:
+    x = np.clip(np.asarray(x, dtype=float), 0.0, task.upper)
+    ev = evaluator.evaluate(x[None] * task.tension_scale, [state], jacobian)
+    r, A, pe, de = task.rows(ev, np.array([row]))
+    return Point(x, ev, r[0], A[0], float(pe[0]), float(de[0]))
+
+
+def _met(task: Task, p: Point) -> bool:
+    return p.ok and p.pe <= task.settings.tolerance and p.de <= task.settings.direction_tolerance
+
+
+def _scale(A: NDArray[np.float64]) -> float:
+    return math.sqrt(max(float(np.einsum("mn,mn->", A, A)) / A.shape[1], 1e-30))
+
+
+def _step(task: Task, p: Point, lam: float, mu: float, active: NDArray[np.int8]) -> NDArray[np.float64]:
+    """The bounded step from p at damping ``lam`` and least-tension weight ``mu``: new tensions."""
+    y = np.empty((1, task.n))
+    bounded_steps(p.A[None], p.r[None], p.x[None], task.upper, np.array([lam]), mu, active[None], y,
+                  np.zeros(1, dtype=np.int64))
+    return y[0]
+
+
+def _open_part(A: NDArray[np.float64], d: NDArray[np.float64]) -> float:
+    """Largest entry of the part of step ``d`` that the task does not see, ``d - A^+ A d``:
+    directions whose singular value is below 100 mu count as unseen, as the step's
+    least-tension term treats them (and as differenced Jacobians leave exact null spaces)."""
+    top = float(np.linalg.norm(A, 2))
+    if top == 0.0:
+        return float(np.max(np.abs(d), initial=0.0))
+    seen = np.linalg.lstsq(A, A @ d, rcond=min(100.0 * LEAST_TENSION_WEIGHT / top, 0.5))[0]
+    return float(np.max(np.abs(d - seen), initial=0.0))
+
+
+def _landed_as_predicted(task: Task, q: Point) -> bool:
+    """The check of a full step that :func:`_lands` predicted within a tenth of the tolerances
+    is within a tenth of them indeed (else the linearization it came from was not accurate)."""
+    s = task.settings
+    return q.pe <= 0.1 * s.tolerance and (task.directions is None or q.de <= 0.1 * s.direction_tolerance)
+
+
+def _least_tension_here(p: Point, full: NDArray[np.float64], open_size: float | None = None) -> bool:
+    """At a point within the tolerance: is it the least-tension point, to first order?
+
+    Two ways the full least-tension step ``full`` can say no. It moves along directions the
+    task does not see (the co-contraction of a section's wires in the constant-curvature
+    model): :func:`_open_part`. Or it lowers the tension along a direction the task sees only
+    weakly: in a rod model equal tension on a section's wires shortens the backbone, by about
+    2.5 um per N on liu2020, so a tip 0.6 um inside the 1 um tolerance still carries a
+    co-contraction of 0.22 N that the step (which also closes the remaining tip error) removes.
+    Stopping at the first point within the tolerance returned 3.22/1.22/0.22 N there, where
+    3/1/0 N reaches the same tip (issue 22 item 4).
+    """
+    if open_size is None:
+        open_size = _open_part(p.A, full - p.x)
+    if open_size > TENSION_STEP_TOLERANCE:
+        return False
+    return float(np.linalg.norm(full)) >= math.sqrt(p.norm2) - TENSION_STEP_TOLERANCE
+
+
+def _lands(task: Task, p: Point, y: NDArray[np.float64]) -> bool:
+    """The linearization puts the tip from p within a tenth of the tolerances at y."""
+    s = task.settings
+    predicted = p.r - p.A @ (y - p.x)
+    if np.linalg.norm(predicted[:3]) * task.length > 0.1 * s.tolerance:
+        return False
+    return task.directions is None or bool(
+        np.linalg.norm(predicted[3:]) <= 0.1 * s.direction_tolerance * s.direction_weight)
+
+
+def reach(task: Task, evaluator, row: int, p: Point, *, max_iterations: int) -> Outcome:
+    """Phase 1 (module docstring): Levenberg-Marquardt to the target, ending with a full
+    least-tension step where it lands. Status SUCCESS (least tension to first order), POLISH
+    (within the tolerance; least tension still to be found), or why it stopped short."""
+    n = task.n
+    active = np.zeros(n, dtype=np.int8)
+    radius = 1.0 + 0.5 * float(np.max(p.x, initial=0.0))
+    floor = REACH_DAMPING * _scale(p.A)
+    iterations = 0
+    while iterations < max_iterations:
+        full = _step(task, p, 0.0, LEAST_TENSION_WEIGHT, active)
+        full_size = float(np.max(np.abs(full - p.x), initial=0.0))
+        if _met(task, p):
+            if _least_tension_here(p, full):
+                return Outcome(p, SUCCESS, iterations)
+            if full_size > CHECK_STEP:
+                return Outcome(p, POLISH, iterations)
+        if full_size <= CHECK_STEP and _lands(task, p, full):
+            # the last step: a plain forward solve checks it (no Jacobian) where the evaluator can
+            iterations += 1
+            q = evaluate_point(task, evaluator, row, full, p.state, jacobian=evaluator.batched)
+            if _met(task, q):
+                if _landed_as_predicted(task, q):
+                    return Outcome(q, SUCCESS, iterations)
+                # within the tolerance, but the linearization was off by more than it promised:
+                # the tension along directions the task sees only weakly may be off too (item 4
+                # of issue 22), so look again from q, with its Jacobian
+                q = q if q.has_jacobian else evaluate_point(task, evaluator, row, q.x, q.state)
+                if not q.ok:
+                    return Outcome(p, SUCCESS, iterations)
+                p = q
+                continue
+            if _met(task, p):
+                return Outcome(p, POLISH, iterations)
+            if q.ok and q.pe < p.pe:  # closer, if not there: go on from it, with its Jacobian
+                q = q if q.has_jacobian else evaluate_point(task, evaluator, row, q.x, q.state)
+                if q.ok:
+                    p = q
+                    continue
+            radius = 0.5 * max(full_size, TENSION_STEP_TOLERANCE)
+        y = _reach_step(task, p, radius, floor, active)
+        size = float(np.max(np.abs(y - p.x), initial=0.0))
+        predicted = p.r - p.A @ (y - p.x)
+        if size <= 1e-12 or float(predicted @ predicted) >= (1.0 - 1e-6) * float(p.r @ p.r):
+            return Outcome(p, STATIONARY, iterations)  # the bounded Gauss-Newton step gains nothing
+        iterations += 1
+        q = evaluate_point(task, evaluator, row, y, p.state)
+        phi = float(p.r @ p.r)
+        expected = max(phi - float(predicted @ predicted), 1e-300)
+        gain = (phi - float(q.r @ q.r)) / expected if q.ok else -math.inf
+        if q.ok and (gain > 1e-4 or _met(task, q)):
+            p = q
+            if gain > 0.75:
+                radius = max(radius, 2.0 * size)
+        else:
+            radius = 0.25 * size
+            if radius <= 1e-3 * TENSION_STEP_TOLERANCE:
+                why = "no step reduces the tip error any further" if q.ok else \
+                    "the forward solves around this point fail: " + q.ev.reasons[0]
+                return Outcome(p, STALLED, iterations, why)
+    return Outcome(p, POLISH if _met(task, p) else LIMIT, iterations)
+
+
+def _reach_step(task: Task, p: Point, radius: float, floor: float, active) -> NDArray[np.float64]:
+    """Levenberg-Marquardt step within the trust radius (damping raised until it fits). No
+    least-tension term: the damping anchors the open directions at the current tensions."""
+    lam = floor
+    scale = _scale(p.A)
+    y = _step(task, p, lam, 0.0, active)
+    for _ in range(30):
+        if np.max(np.abs(y - p.x), initial=0.0) <= radius:
+            break
+        lam = max(4.0 * lam, 1e-3 * scale)
+        y = _step(task, p, lam, 0.0, active)
+    return y
+
+
+class _Abort(Exception):
+    """A forward solve inside the least-tension search failed: keep the last good point."""
+
+
+def _linear_polish(task: Task, evaluator, row: int, p: Point, steps: int) -> tuple[Point, int, bool]:
+    """Least-tension steps with this module's bounded step (no damping; its move along the open
+    directions held to a trust radius by a damping of the order of mu, which leaves the task's
+    correction whole), judged by a filter on (tension, tip error) so that the phase can trade
+    one for the other but never cycles (Fletcher & Leyffer, Math. Program. 91, 2002), the tip
+    error kept below :data:`POLISH_ERROR` catheter lengths. Exact in one step where the solution
+    set is flat along the open directions (the co-contraction of a section's wires in the
+    constant-curvature model). Returns the best point within the tolerance, the evaluations
+    used and whether it is a least-tension point to :data:`TENSION_STEP_TOLERANCE`."""
+    active = np.zeros(task.n, dtype=np.int8)
+    budget = max(task.settings.tolerance, POLISH_ERROR * task.length)
+    radius = 1.0 + 0.1 * float(np.max(p.x, initial=0.0))
+    best, history, used = p, [(p.norm2, p.pe)], 0
+    for _ in range(steps):
+        full = _step(task, p, 0.0, LEAST_TENSION_WEIGHT, active)
+        open_size = _open_part(p.A, full - p.x)
+        if _met(task, p) and _least_tension_here(p, full, open_size):
+            return p, used, True
+        y = full if open_size <= radius else _step(
+            task, p, LEAST_TENSION_WEIGHT * math.sqrt(open_size / radius - 1.0), LEAST_TENSION_WEIGHT, active)
+        size = float(np.max(np.abs(y - p.x), initial=0.0))
+        used += 1
+        q = evaluate_point(task, evaluator, row, y, p.state)
+        norm2 = float(y @ y)
+        if q.ok and q.pe <= budget and all(norm2 < n2 * (1 - 1e-9) - 1e-12 or q.pe < 0.9 * e for n2, e in history):
+            history = [(n2, e) for n2, e in history if n2 < norm2 or e < q.pe] + [(norm2, q.pe)]
+            p = q
+            if _met(task, q) and q.norm2 < best.norm2:
+                best = q
+            radius = max(radius, 1.5 * size)
+        else:
+            radius = 0.5 * min(size, radius)
+            if radius <= TENSION_STEP_TOLERANCE:
+                break
+    return best, used, False
+
+
+def polish(task: Task, evaluator, row: int, p: Point, *, max_iterations: int) -> Outcome:
+    """Phase 2: least ``||tau||_2`` subject to the tip on the target and the bounds, from a
+    point within the tolerance. First :func:`_linear_polish`; where that does not settle (a
+    solution set that curves), sequential least-squares quadratic programming (scipy's SLSQP,
+    quasi-Newton on the Lagrangian) on the independent rows of the task (those whose singular
+    value the step does not count as open), with the model's Jacobian. A result is taken only
+    where it is within the tolerance (after a clean-up by :func:`reach`) and of less tension."""
+    from scipy.optimize import minimize
+
+    p, used0, settled = _linear_polish(task, evaluator, row, p, POLISH_STEPS)
+    if settled:
+        return Outcome(p, SUCCESS, used0)
+    points: dict[bytes, Point] = {p.x.tobytes(): p}
+    basis = _tangent_basis(task.directions[row]) if task.directions is not None else None
+    used = [used0]
+    rows = _task_rows(p, basis, task)
+    U, sv, _ = np.linalg.svd(rows, full_matrices=False)
+    U = U[:, sv > 100.0 * LEAST_TENSION_WEIGHT]  # the independent combinations of the task's rows
+
+    def at(x) -> Point:
+        key = np.asarray(x, dtype=float).tobytes()
+        if key not in points:
+            used[0] += 1
+            q = evaluate_point(task, evaluator, row, x, p.state)
+            if not q.ok or not q.has_jacobian:
+                raise _Abort
+            points[key] = q
+        return points[key]
+
+    def constraint(x):
+        q = at(x)
+        c = -q.r[:3]  # tip minus target, catheter lengths
+        if basis is not None:
+            c = np.concatenate([c, -task.settings.direction_weight * (basis @ q.ev.directions[0])])
+        return U.T @ c
+
+    try:
+        fit = minimize(lambda x: 0.5 * float(x @ x), p.x, jac=lambda x: x, method="SLSQP",
+                       bounds=list(zip(np.zeros(task.n), task.upper, strict=True)),
+                       constraints=[{"type": "eq", "fun": constraint,
+                                     "jac": lambda x: U.T @ _task_rows(at(x), basis, task)}],
+                       options={"maxiter": max_iterations, "ftol": 1e-12})
+        candidate = at(fit.x)
+    except _Abort:
+        return Outcome(p, SUCCESS, used[0])
+    if not _met(task, candidate):
+        cleaned = reach(task, evaluator, row, candidate, max_iterations=5)
+        used[0] += cleaned.iterations
+        candidate = cleaned.point
+    if _met(task, candidate) and candidate.norm2 < p.norm2:
+        return Outcome(candidate, SUCCESS, used[0])
+    return Outcome(p, SUCCESS, used[0])
+
+
+def _task_rows(q: Point, basis, task: Task) -> NDArray[np.float64]:
+    """Jacobian of the constraints of :func:`polish` (tip position; tangent components across the
+    target direction) with respect to the natural tensions."""
+    J = q.A[:3]
+    if basis is not None:
+        JZ = q.ev.direction_jacobians[0] * task.tension_scale
+        J = np.vstack([J, -task.settings.direction_weight * (basis @ JZ)])
+    return J
+
+
+def _tangent_basis(d: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Two unit vectors perpendicular to ``d`` (rows): the tip tangent lies along d exactly
+    when both its components on them vanish (and it points the same way)."""
+    other = np.array([1.0, 0.0, 0.0]) if abs(d[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    u = np.cross(d, other)
+    u /= np.linalg.norm(u)
+    return np.stack([u, np.cross(d, u)])
+
+
+def solve_target(task: Task, evaluator, row: int, x0, state) -> Outcome:
+    """Both phases for target ``row`` from tensions ``x0`` (natural units)."""
+    p = evaluate_point(task, evaluator, row, x0, state)
+    if not p.ok:
+        return Outcome(p, FAILED, 0, "the forward solve at the starting tensions failed: " + p.ev.reasons[0])
+    s = task.settings
+    out = reach(task, evaluator, row, p, max_iterations=s.max_iterations)
+    if out.status != POLISH:
+        return out
+    polished = polish(task, evaluator, row, out.point, max_iterations=s.max_iterations)
+    return Outcome(polished.point, SUCCESS, out.iterations + polished.iterations)
+
+
+# --- starting points ---------------------------------------------------------------------------
+def arc_guess(task: Task, targets: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Tensions (natural units, (k, n)) bending each section toward the target by its share of
+    the one arc from the base through the target (least tension within the bounds)."""
+    cat = task.model.catheter
+    k, n = len(targets), task.n
+    lateral = np.hypot(targets[:, 0], targets[:, 1])
+    theta = np.minimum(2.0 * np.arctan2(lateral, targets[:, 2]), 0.95 * math.pi)  # chord at half the turn
+    beta = np.arctan2(targets[:, 1], targets[:, 0])
+    share = np.asarray(cat.flexible_lengths) / cat.flexible_length
+    b = (theta[:, None, None] * share[None, :, None]
+         * np.stack([np.cos(beta), np.sin(beta)], axis=1)[:, None, :]).reshape(k, -1)
+    M = bend_per_tension(cat) * task.tension_scale
+    A = np.ascontiguousarray(np.broadcast_to(M, (k,) + M.shape))
+    y = np.zeros((k, n))
+    bounded_steps(A, np.ascontiguousarray(b), np.zeros((k, n)), task.upper, np.zeros(k), LEAST_TENSION_WEIGHT,
+                  np.zeros((k, n), dtype=np.int8), y, np.arange(k))
+    return y
+
+
+#: Nearest table samples considered for a cold start.
+COLD_NEIGHBOURS = 32
+
+
+def cold_starts(task: Task, row: int, count: int) -> list[NDArray[np.float64]]:
+    """Up to ``count`` starting tensions (natural units) for target ``row``.
+
+    Among the :data:`COLD_NEIGHBOURS` table samples (:func:`._ik_seeds.seed_table`) whose tips are
+    nearest the target, those within twice the nearest distance (plus 1 % of the length),
+    least tension first, with the arc guess second. Where the solution set has several pieces (a C
+    and an S shape reaching the same tip), this is what finds the least-tension piece.
+    """
+    cat = task.model.catheter
+    T0 = task.tension_scale
+    table = seed_table(cat, tuple(float(u) for u in task.upper * T0))
+    tensions, norms = table.tensions, table.norms
+    target = task.targets[row]
+    distance, nearest = table.nearest(target, COLD_NEIGHBOURS)
+    close = distance <= 2.0 * distance[0] + 0.01 * task.length
+    chosen = nearest[close][np.argsort(norms[nearest[close]], kind="stable")]
+    starts = [tensions[i] / T0 for i in chosen[:max(count, 1)]]
+    starts.insert(1, arc_guess(task, target[None])[0])  # second: a different, low-tension guess
+    return starts[:max(count, 1)]
+
+
+#: A cold start "covers" a target tangent when its constant-curvature tip tangent is this close.
+COVERED_ANGLE = math.radians(5.0)
+
+
+def uncovered_direction(task: Task, row: int) -> float | None:
+    """For a target with a direction: the smallest angle (rad) between the target tangent and
+    the constant-curvature tip tangents of the cold starts (:func:`cold_starts`, up to
+    :data:`COLD_NEIGHBOURS`), when it exceeds :data:`COVERED_ANGLE` (no cold start is near the
+    pose), else None.
+
+    The starts come from a table of section turns up to 180 deg; a pose whose shape turns a
+    section further (a valid shape, with a warning) has, in general, no start near it, and its
+    position and tangent together admit few other shapes: the iteration from the starts then
+    ends elsewhere. This says so instead of leaving "no step reduces the error". (It reads the
+    starts through :func:`cold_starts` only, not the table's construction.)
+    """
+    if task.directions is None:
+        return None
+    from ..models import get_model
+
+    starts = np.array(cold_starts(task, row, COLD_NEIGHBOURS)) * task.tension_scale
+    cc = get_model("constant_curvature", task.model.catheter)
+    tangents = batch_tips(cc, cc.solve_batch(tensions=starts))[:, :, 2]
+    target = np.broadcast_to(task.directions[row], tangents.shape)
+    angles = angle_between(target, tangents)
+    best = float(np.min(angles[np.isfinite(angles)], initial=math.pi))
+    return best if best > COVERED_ANGLE else None

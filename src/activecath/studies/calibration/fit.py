@@ -1,0 +1,284 @@
+"""Fit a design to a recording: bounded nonlinear least squares on the replayed marker positions.
+
+Parameters (names as in ``--fit`` and in the JSON; edge units)
+--------------------------------------------------------------
+Fitted by default (``DEFAULT_FIT``):
+
+- ``registration``: the tracker's rotation vector (``tracker_rotation_{x,y,z}_deg``) and origin
+  (``tracker_translation_{x,y,z}_mm``);
+- ``marker_offset``: ``marker_offset_mm``, the marker's distance beyond the tip along its tangent;
+- ``zero_offset``: every pulled wire's ``zero_offset_<k>_mm``;
+- ``compliance``: ``series_compliance_section_<s>_mm_per_n``, the series compliance of the wires
+  that end in section s;
+- ``friction``: ``friction_coefficient``, one for every wire.
+
+On request: ``modulus`` (``youngs_modulus_gpa`` of the backbone) and ``wire_angles``
+(``wire_angle_section_<s>_deg``, a rotation of section s's wires about the backbone).
+
+Method
+------
+The residual is the vector of marker errors (predicted minus measured, mm) of every row with a
+measured tip. ``scipy.optimize.least_squares`` (trust-region reflective, bounds) minimises it;
+its Jacobian is by forward differences, where the registration and marker columns reuse the
+replay of the unchanged mechanics (they only move the predicted markers), so a Jacobian costs
+one replay per mechanical parameter. The registration starts from the Kabsch fit of the
+starting design's replay to the measurements (``scipy.spatial.transform.Rotation.align_vectors``).
+Standard errors: ``sqrt(diag(s^2 (J^T J)^-1))`` with ``s^2 = |r|^2 / (m - n)`` at the solution
+(Gauss-Newton covariance); pairs whose correlation exceeds 0.95 in magnitude are flagged as not
+identifiable from this recording.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ...design.catheter import Catheter, Tracker, replace
+from ...design.units import DEG, GPA, MM
+from .recording import Recording, RecordingError
+
+__all__ = ["DEFAULT_FIT", "OPTIONAL_FIT", "Fit", "Parameter", "fit_parameters", "parameters_for"]
+
+DEFAULT_FIT = ("registration", "marker_offset", "zero_offset", "compliance", "friction")
+OPTIONAL_FIT = ("modulus", "wire_angles")
+
+#: Correlations above this (in magnitude) mark a pair as not identifiable.
+CORRELATED = 0.95
+
+
+@dataclass(frozen=True, slots=True)
+class Parameter:
+    """One fitted parameter: its name, unit, bounds (edge units), how to read and set it."""
+
+    name: str
+    unit: str
+    lower: float
+    upper: float
+    get: Callable[[Catheter], float] = field(repr=False)
+    set: Callable[[Catheter, float], Catheter] = field(repr=False)
+    mechanical: bool = True
+    #: where the fit starts when the design holds exactly 0 (a bound the fit could not leave
+    #: by a forward difference of a non-smooth stick/slip replay)
+    start_if_zero: float = 0.0
+
+
+def _tracker(cat: Catheter) -> Tracker:
+    return cat.tracker if cat.tracker is not None else Tracker()
+
+
+def _rotvec(cat: Catheter) -> NDArray[np.float64]:
+    from scipy.spatial.transform import Rotation
+
+    return Rotation.from_matrix(_tracker(cat).rotation).as_rotvec()
+
+
+def _set_rotvec(cat: Catheter, axis: int, deg: float) -> Catheter:
+    from scipy.spatial.transform import Rotation
+
+    v = _rotvec(cat)
+    v[axis] = deg * DEG
+    return replace(cat, tracker=replace(_tracker(cat), rotation=Rotation.from_rotvec(v).as_matrix()))
+
+
+def _set_translation(cat: Catheter, axis: int, mm: float) -> Catheter:
+    t = _tracker(cat).translation.copy()
+    t[axis] = mm * MM
+    return replace(cat, tracker=replace(_tracker(cat), translation=t))
+
+
+def _set_wire(cat: Catheter, wires, **change) -> Catheter:
+    return replace(cat, wires=tuple(replace(w, **change) if i in wires else w for i, w in enumerate(cat.wires)))
+
+
+def parameters_for(cat: Catheter, recording: Recording, fit: tuple[str, ...] = DEFAULT_FIT) -> list[Parameter]:
+    """The parameters that ``fit`` (group names, module docstring) means for this design and
+    recording (zero offsets only for the wires the recording pulls)."""
+    unknown = [g for g in fit if g not in DEFAULT_FIT + OPTIONAL_FIT]
+    if unknown:
+        raise RecordingError(f"--fit {unknown[0]!r}: unknown parameter group (allowed: "
+                             f"{', '.join(DEFAULT_FIT + OPTIONAL_FIT)})")
+    out: list[Parameter] = []
+    if "registration" in fit:
+        for a, axis in enumerate("xyz"):
+            out.append(Parameter(f"tracker_rotation_{axis}_deg", "deg", -360.0, 360.0,
+                                 lambda c, a=a: float(_rotvec(c)[a] / DEG),
+                                 lambda c, v, a=a: _set_rotvec(c, a, v), mechanical=False))
+        for a, axis in enumerate("xyz"):
+            out.append(Parameter(f"tracker_translation_{axis}_mm", "mm", -1e4, 1e4,
+                                 lambda c, a=a: float(_tracker(c).translation[a] / MM),
+                                 lambda c, v, a=a: _set_translation(c, a, v), mechanical=False))
+    if "marker_offset" in fit:
+        out.append(Parameter("marker_offset_mm", "mm", -50.0, 100.0, lambda c: _tracker(c).marker_offset / MM,
+                             lambda c, v: replace(c, tracker=replace(_tracker(c), marker_offset=v * MM)),
+                             mechanical=False))
+    if "zero_offset" in fit:
+        pulled = np.flatnonzero(np.all(np.isfinite(recording.pulls), axis=0))
+        for i in pulled:
+            out.append(Parameter(f"zero_offset_{i + 1}_mm", "mm", -50.0, 50.0,
+                                 lambda c, i=i: c.wires[i].zero_offset / MM,
+                                 lambda c, v, i=i: _set_wire(c, {i}, zero_offset=v * MM)))
+    if "compliance" in fit:
+        for s in range(len(cat.sections)):
+            wires = set(np.flatnonzero(cat.wire_sections == s).tolist())
+            if not wires:
+                continue
+            first = min(wires)
+            out.append(Parameter(f"series_compliance_section_{s + 1}_mm_per_n", "mm/N", 0.0, 50.0,
+                                 lambda c, first=first: c.wires[first].series_compliance / MM,
+                                 lambda c, v, wires=wires: _set_wire(c, wires, series_compliance=v * MM)))
+    if "friction" in fit:
+        every = set(range(cat.wire_count))
+        out.append(Parameter("friction_coefficient", "", 0.0, 1.0, lambda c: c.wires[0].friction_coefficient,
+                             lambda c, v: _set_wire(c, every, friction_coefficient=v), start_if_zero=0.05))
+    if "modulus" in fit:
+        out.append(Parameter("youngs_modulus_gpa", "GPa", 0.1, 1000.0,
+                             lambda c: c.backbone.material.youngs_modulus / GPA,
+                             lambda c, v: replace(c, backbone=replace(
+                                 c.backbone, material=replace(c.backbone.material, youngs_modulus=v * GPA)))))
+    if "wire_angles" in fit:
+        base = cat.wire_angles
+        for s in range(len(cat.sections)):
+            wires = np.flatnonzero(cat.wire_sections == s)
+            if not len(wires):
+                continue
+            first = int(wires[0])
+
+            def set_angle(c, v, wires=wires):
+                return replace(c, wires=tuple(replace(w, angle=base[i] + v * DEG) if i in wires else w
+                                              for i, w in enumerate(c.wires)))
+
+            out.append(Parameter(f"wire_angle_section_{s + 1}_deg", "deg", -60.0, 60.0,
+                                 lambda c, first=first: (c.wires[first].angle - base[first]) / DEG, set_angle))
+    return out
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Fit:
+    """The outcome of :func:`fit_parameters`."""
+
+    catheter: Catheter
+    names: tuple[str, ...]
+    units: tuple[str, ...]
+    values: NDArray[np.float64]
+    std_errors: NDArray[np.float64]
+    correlation: NDArray[np.float64]
+    not_identifiable: tuple[tuple[str, str, float], ...]
+    cost_mm2: float
+    evaluations: int
+    replays: int
+    seconds: float
+    message: str
+
+
+def _apply(cat: Catheter, params: list[Parameter], x: NDArray[np.float64]) -> Catheter:
+    for p, v in zip(params, x, strict=True):
+        cat = p.set(cat, float(v))
+    return cat
+
+
+def _kabsch(cat: Catheter, tips: NDArray[np.float64], rotations, measured) -> Catheter:
+    """The tracker registration that best maps the markers of ``cat`` onto ``measured``."""
+    from scipy.spatial.transform import Rotation
+
+    tr = _tracker(cat)
+    marker = tips + tr.marker_offset * rotations[:, :, 2]
+    ok = np.all(np.isfinite(marker), axis=1) & np.all(np.isfinite(measured), axis=1)
+    a, b = marker[ok], measured[ok]
+    ca, cb = a.mean(axis=0), b.mean(axis=0)
+    rot, _ = Rotation.align_vectors(b - cb, a - ca)
+    R = rot.as_matrix()
+    return replace(cat, tracker=replace(tr, rotation=R, translation=cb - R @ ca))
+
+
+def fit_parameters(cat: Catheter, recording: Recording, replay_tips: Callable[[Catheter], tuple], *,
+                   fit: tuple[str, ...] = DEFAULT_FIT, progress: bool = False, max_evaluations: int = 60) -> Fit:
+    """Fit ``fit``'s parameters of ``cat`` to ``recording`` (module docstring).
+
+    ``replay_tips(catheter)`` replays the recording and returns the tip positions (n, 3) and
+    rotations (n, 3, 3) in the base frame (NaN where a row failed).
+    """
+    from scipy.optimize import least_squares
+    from tqdm import tqdm
+
+    if recording.tips is None:
+        raise RecordingError(f"{recording.source}: no measured tips (tip_x_mm, tip_y_mm, tip_z_mm): "
+                             f"calibration needs them")
+    params = parameters_for(cat, recording, fit)
+    measured = recording.tips
+    m = 3 * int(np.sum(np.all(np.isfinite(measured), axis=1)))
+    if m <= len(params):
+        raise RecordingError(f"{recording.source}: {recording.rows} rows give {m} measured coordinates, fewer "
+                             f"than needed for {len(params)} parameters (more than {len(params) // 3 + 1} rows)")
+    start = time.perf_counter()
+    cache: dict[bytes, tuple] = {}
+    mech = np.array([p.mechanical for p in params])
+    counts = {"replays": 0, "evaluations": 0}
+    bar = tqdm(desc="calibrate", unit="replay", disable=not progress, leave=False)
+
+    def tips_for(x):
+        key = np.ascontiguousarray(x[mech]).tobytes()
+        hit = cache.get(key)
+        if hit is None:
+            hit = replay_tips(_apply(cat, params, x))
+            counts["replays"] += 1
+            bar.update()
+            if len(cache) > 64:
+                cache.clear()
+            cache[key] = hit
+        return hit
+
+    if "registration" in fit:
+        x_start = np.array([p.get(cat) for p in params])
+        p0, R0 = tips_for(x_start)
+        cat = _kabsch(cat, p0, R0, measured)
+    x0 = np.array([p.get(cat) or p.start_if_zero for p in params])
+    x0 = np.clip(x0, [p.lower for p in params], [p.upper for p in params])
+    rows = np.all(np.isfinite(measured), axis=1)
+
+    def residual(x):
+        counts["evaluations"] += 1
+        p, R = tips_for(x)
+        tracker = _tracker(_apply(cat, [q for q in params if not q.mechanical], x[~mech]))
+        pred = tracker.markers_from_tips(p, R)
+        r = (pred - measured)[rows] / MM
+        # a row that failed costs as much as missing by the catheter's length (bounded, finite)
+        return np.nan_to_num(r, nan=cat.length / MM).ravel()
+
+    lower = np.array([p.lower for p in params])
+    upper = np.array([p.upper for p in params])
+    steps = np.array([1e-3 if p.mechanical else 1e-6 for p in params])
+    sol = least_squares(residual, x0, bounds=(lower, upper), method="trf", x_scale="jac", diff_step=steps,
+                        max_nfev=max_evaluations, xtol=1e-6, ftol=1e-6)
+    bar.close()
+    J = sol.jac
+    dof = max(len(sol.fun) - len(params), 1)
+    s2 = float(sol.fun @ sol.fun) / dof
+    cov = np.linalg.pinv(J.T @ J) * s2
+    std = np.sqrt(np.clip(np.diag(cov), 0.0, None))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        corr = cov / np.outer(std, std)
+    corr = np.nan_to_num(corr)
+    flagged = tuple((params[i].name, params[j].name, float(corr[i, j])) for i in range(len(params))
+                    for j in range(i + 1, len(params)) if abs(corr[i, j]) > CORRELATED)
+    final = _apply(cat, params, sol.x)
+    return Fit(catheter=final, names=tuple(p.name for p in params), units=tuple(p.unit for p in params),
+               values=sol.x.copy(), std_errors=std, correlation=corr, not_identifiable=flagged,
+               cost_mm2=float(2 * sol.cost), evaluations=counts["evaluations"], replays=counts["replays"],
+               seconds=time.perf_counter() - start, message=str(sol.message))
+
+
+def nan_safe(value: float) -> float | None:
+    return None if value is None or not math.isfinite(value) else float(value)
+
+
+def summary(fit_result: Fit) -> dict[str, Any]:
+    """``{NAME: {value, std_error, unit}}``."""
+    return {n: {"value": float(v), "std_error": nan_safe(float(s)), "unit": u}
+            for n, u, v, s in zip(fit_result.names, fit_result.units, fit_result.values, fit_result.std_errors,
+                                  strict=True)}
