@@ -8,7 +8,8 @@ Layers, lowest first; an import may only point down or sideways within its layer
   same, only deferred; imports under ``if TYPE_CHECKING:`` do not, they never run);
 - no module imports a private name (``_x``) or a private module of another package; a package's
   own subpackages may use its private modules (``models.cosserat`` uses ``models._strategy``);
-- plotting (matplotlib) is imported only inside the functions that draw, never at module level;
+- plotting (matplotlib) is loaded only by figure modules, and they are imported only where a
+  figure is drawn (importing anything else never loads matplotlib);
 - no module is much over 700 lines.
 
 The graph is read from the sources with :mod:`ast`, not by importing them, so the test is fast
@@ -231,13 +232,33 @@ def test_no_private_imports_across_packages():
     assert not bad, "private names imported from another package:\n" + "\n".join(bad)
 
 
+def _is_figure_module(name: str) -> bool:
+    leaf = name.rpartition(".")[2]
+    return "figure" in leaf or "plot" in leaf
+
+
 def test_plotting_is_imported_only_where_a_figure_is_drawn():
-    eager = [
-        f"{imp.importer}:{imp.line}"
-        for imp in IMPORTS
-        if imp.target.split(".")[0] in {"matplotlib", "mpl_toolkits"} and not imp.deferred and not imp.type_only
-    ]
-    assert not eager, "matplotlib imported at module level: " + ", ".join(eager)
+    """A module that loads matplotlib when it is imported is a figure module (its name says so),
+    and every module that imports one at its top is a figure module too: importing anything
+    else never loads matplotlib."""
+    eager_edges: dict[str, set[str]] = {m: set() for m in ALL_MODULES}
+    loads = set()
+    for imp in IMPORTS:
+        if imp.deferred or imp.type_only:
+            continue
+        if imp.target.split(".")[0] in {"matplotlib", "mpl_toolkits"}:
+            loads.add(imp.importer)
+        elif imp.target in ALL_MODULES and imp.target != imp.importer:
+            eager_edges[imp.importer].add(imp.target)
+    changed = True
+    while changed:  # everything that loads matplotlib at import time, directly or through others
+        changed = False
+        for module, targets in eager_edges.items():
+            if module not in loads and targets & loads:
+                loads.add(module)
+                changed = True
+    wrong = sorted(m for m in loads if not _is_figure_module(m))
+    assert not wrong, "modules that load matplotlib when imported but draw no figure: " + ", ".join(wrong)
 
 
 @pytest.mark.parametrize("name", sorted(ALL_MODULES))

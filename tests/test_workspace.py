@@ -13,6 +13,7 @@ from scipy.integrate import quad
 import activecath as ac
 from activecath.cli import app as cli
 from activecath.kinematics import workspace
+from activecath.studies import workspace_files
 
 pa = pytest.importorskip("pyarrow")
 pq = pytest.importorskip("pyarrow.parquet")
@@ -129,7 +130,7 @@ def test_files_and_the_viewer_reads_them(cc_liu2020, tmp_path):
     from activecath.viewer.overlays import load_workspace_points
 
     ws = workspace.sample(cc_liu2020, 16, seed=3)
-    paths = workspace.write(ws, cc_liu2020.catheter, tmp_path / "out")
+    paths = workspace_files.write(ws, cc_liu2020.catheter, tmp_path / "out")
     table = pq.read_table(paths["workspace.parquet"])
     expected = ["sample_id", "tension_1_n", "tension_2_n", "tension_3_n", "tip_x_mm", "tip_y_mm", "tip_z_mm",
                 "tip_tangent_x", "tip_tangent_y", "tip_tangent_z", "tip_bend_deg", "tip_bend_direction_deg",
@@ -239,7 +240,7 @@ def test_manipulability_colours_spread():
     from matplotlib.colors import Normalize
 
     values = np.random.default_rng(0).lognormal(0.0, 2.5, 2000)  # decades apart, as the measure is
-    spread = np.asarray(workspace.manipulability_norm(values)(values))
+    spread = np.asarray(workspace_files.manipulability_norm(values)(values))
     q1, q3 = np.percentile(spread, [25, 75])
     assert q3 - q1 > 0.3
     linear = np.asarray(Normalize(values.min(), values.max())(values))

@@ -9,7 +9,7 @@ from numba import njit
 
 import activecath as ac
 from activecath.cli import solve as cli_solve
-from activecath.models._compile_clock import compile_seconds, progress
+from activecath.models.compile_clock import compile_seconds, progress
 
 
 def _fresh_kernel():

@@ -109,7 +109,7 @@ def compile_notice():
 
     if not sys.stderr.isatty():
         return contextlib.nullcontext()
-    from ..models._compile_clock import progress
+    from ..models.compile_clock import progress
 
     return progress(sys.stderr)
 

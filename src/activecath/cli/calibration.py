@@ -64,7 +64,7 @@ def register_calibrate(subparsers: Any) -> None:
 def cmd_replay(args: argparse.Namespace) -> int:
     from ..models.extras import require
     from ..studies.calibration.replay import replay, write_replay
-    from .app import CliError, writable_folder
+    from .args import CliError, writable_folder
 
     require("pyarrow", "sweeps", "replay.parquet")
     require("matplotlib", "report", "the replay figure")
@@ -88,7 +88,7 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     from ..models.extras import require
     from ..studies.calibration.fit import DEFAULT_FIT
     from ..studies.calibration.pipeline import calibrate, write_calibration
-    from .app import CliError, writable_folder
+    from .args import CliError, writable_folder
 
     require("matplotlib", "report", "the calibration report's figures")
     writable_folder("--out", args.out)

@@ -25,7 +25,7 @@ DEFAULT_ANGLE_TOLERANCE_DEG = math.degrees(1e-5)
 
 def register(subparsers: Any) -> None:
     """Add ``ik`` to the main parser's subparsers."""
-    from .app import _add_model_arguments
+    from .args import add_model_arguments
 
     p = subparsers.add_parser(
         "ik", help="wire tensions that put the tip at a target (inverse kinematics, any model)",
@@ -37,7 +37,7 @@ def register(subparsers: Any) -> None:
         "per target and the achieved rate is printed. Exit status 3 when a target is not reached (the closest "
         "reachable shape is still printed, with the reason).",
     )
-    _add_model_arguments(p)
+    add_model_arguments(p)
     target = p.add_mutually_exclusive_group(required=True)
     target.add_argument("--tip", metavar="X,Y,Z", help="target tip position, mm")
     target.add_argument("--path", metavar="FILE.csv", help="targets, one per row (x_mm,y_mm,z_mm[,dx,dy,dz])")
@@ -54,13 +54,13 @@ def register(subparsers: Any) -> None:
     p.set_defaults(func=cmd_ik)
 
 
-def _max_tension(raw: str | None, catheter):
+def max_tension(raw: str | None, catheter):
     """``--max-tension-n``: one bound for every wire or one per wire, N; None when not given.
 
     A bound above a wire's ``max_tension_n`` in the design is refused: the design's limit is
     the most that wire may take, and lowering the request to it without a word hides that.
     """
-    from .app import CliError
+    from .args import CliError
 
     if raw is None:
         return None
@@ -85,7 +85,7 @@ def _read_path(path: str):
     import numpy as np
 
     from ..design.units import MM
-    from .app import CliError
+    from .args import CliError
 
     file = Path(path)
     if not file.is_file():
@@ -164,7 +164,7 @@ def _csv_text(rows: list[dict[str, Any]]) -> str:
 
 
 def _writable_file(flag: str, name: str) -> Path:
-    from .app import CliError
+    from .args import CliError
 
     path = Path(name)
     if path.is_dir():
@@ -182,7 +182,7 @@ def cmd_ik(args: argparse.Namespace) -> int:
     from ..design.units import DEG, MM
     from ..kinematics import ik
     from ..studies.report.terminal import text_table
-    from .app import CliError, _load, _model, _vector
+    from .args import CliError, load_design_arg, model_from_args, vector
 
     if args.direction is not None and args.path is not None:
         raise CliError("--direction goes with --tip; give per-target directions as dx,dy,dz columns of --path")
@@ -193,14 +193,14 @@ def cmd_ik(args: argparse.Namespace) -> int:
     if not (math.isfinite(args.angle_tolerance_deg) and 0 < args.angle_tolerance_deg < 180):
         raise CliError(f"--angle-tolerance-deg {args.angle_tolerance_deg!r}: must be > 0 and < 180 deg")
     out_path = _writable_file("--out", args.out) if args.out is not None else None
-    cat = _load(args.design)
-    model = _model(args, cat)
-    limit = _max_tension(args.max_tension_n, cat)
+    cat = load_design_arg(args.design)
+    model = model_from_args(args, cat)
+    limit = max_tension(args.max_tension_n, cat)
     tolerance = args.tolerance_um * 1e-6
     angle_tolerance = args.angle_tolerance_deg * DEG
     if args.tip is not None:
-        position = _vector(args.tip, "--tip", MM)
-        direction = _vector(args.direction, "--direction", 1.0)
+        position = vector(args.tip, "--tip", MM)
+        direction = vector(args.direction, "--direction", 1.0)
         if direction is not None and not np.any(direction):
             raise CliError("--direction: must not be the zero vector")
         result = ik.solve(model, position=position, direction=direction, max_tension=limit, tolerance=tolerance,

@@ -43,10 +43,9 @@ def _vessel_arguments(p: argparse.ArgumentParser) -> None:
                    help="VTP/VTK with several outlets: the path ending nearest this point (mm)")
 
 
-def _load(args: argparse.Namespace, name: str):
+def load_design_arg(args: argparse.Namespace, name: str):
     from ..design.units import MM
-    from ..studies.vessels._io import load_vessel
-    from ..studies.vessels._vessel import VesselError
+    from ..studies.vessels import VesselError, load_vessel
 
     near = None
     if args.path_near is not None:
@@ -156,11 +155,10 @@ def _summary(vessel) -> dict[str, Any]:
 
 def cmd_vessels(args: argparse.Namespace) -> int:
     from ..studies.report.terminal import text_table
-    from ..studies.vessels import REFERENCES, phantom_names
-    from ..studies.vessels._fitting import RESIDUAL_FRACTION
+    from ..studies.vessels import REFERENCES, RESIDUAL_FRACTION, phantom_names
 
     names = args.vessel or phantom_names()
-    rows = [_summary(_load(args, name)) for name in names]
+    rows = [_summary(load_design_arg(args, name)) for name in names]
     if args.json:
         print(json.dumps({"vessels": rows, "references": list(REFERENCES)}))
         return 0
@@ -187,7 +185,7 @@ def cmd_vessels(args: argparse.Namespace) -> int:
 
 
 def _check_out(out: str) -> Path:
-    from ..studies.vessels._vessel import VesselError
+    from ..studies.vessels import VesselError
 
     path = Path(out)
     if path.is_dir():
@@ -204,10 +202,10 @@ def cmd_design_for(args: argparse.Namespace) -> int:
     from ..design.files import catheter_to_toml
     from ..design.units import DEG, MM
     from ..studies.report.terminal import text_table
-    from ..studies.vessels._design_for import design_for
+    from ..studies.vessels import design_for
 
     out = _check_out(args.out)  # before any solve
-    vessel = _load(args, args.vessel)
+    vessel = load_design_arg(args, args.vessel)
     target_s = None if args.target_mm is None else args.target_mm * MM
     result = design_for(vessel, target=args.target, target_s=target_s, base=args.base, sections=args.sections)
     catheter_to_toml(result.catheter, out)
@@ -246,7 +244,7 @@ def cmd_design_for(args: argparse.Namespace) -> int:
 
 
 def _check_out_dir(out: str) -> Path:
-    from ..studies.vessels._vessel import VesselError
+    from ..studies.vessels import VesselError
 
     path = Path(out)
     if path.exists() and not path.is_dir():
@@ -264,7 +262,7 @@ def cmd_navigate(args: argparse.Namespace) -> int:
 
     from ..design.units import MM
     from ..models.extras import require
-    from ..studies.vessels._vessel import VesselError
+    from ..studies.vessels import VesselError
 
     if args.model != "multibody":
         raise VesselError(f"--model {args.model}: navigate needs the wall as contact geometry, which only the "
@@ -272,7 +270,7 @@ def cmd_navigate(args: argparse.Namespace) -> int:
     for module, extra in (("mujoco", "multibody"), ("matplotlib", "report"), ("pyarrow", "viewer")):
         require(module, extra, "activecath navigate")
     out = _check_out_dir(args.out)  # before any simulation
-    vessel = _load(args, args.vessel)
+    vessel = load_design_arg(args, args.vessel)
     target_s = None if args.target_mm is None else args.target_mm * MM
     from tqdm import tqdm
 

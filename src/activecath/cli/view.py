@@ -50,7 +50,7 @@ def register(subparsers: Any) -> None:
 
 
 def _size(raw: str) -> tuple[int, int]:
-    from .app import CliError
+    from .args import CliError
 
     w, sep, h = raw.lower().partition("x")
     try:
@@ -68,7 +68,7 @@ def cmd_view(args: argparse.Namespace) -> int:
 
     from ..design.files import load_design
     from ..design.units import MM
-    from .app import CliError, _wire_values
+    from .args import CliError, wire_values
 
     replay = None
     if args.replay is not None:
@@ -80,8 +80,8 @@ def cmd_view(args: argparse.Namespace) -> int:
         cat = replay.catheter
     else:
         cat = load_design(args.design)
-    tensions = _wire_values(args.tension, "--tension", cat.wire_count, 1.0)
-    pulls = _wire_values(args.pull, "--pull", cat.wire_count, MM)
+    tensions = wire_values(args.tension, "--tension", cat.wire_count, 1.0)
+    pulls = wire_values(args.pull, "--pull", cat.wire_count, MM)
     if np.any(np.isfinite(tensions)) and np.any(np.isfinite(pulls)):
         raise CliError("give --tension or --pull, not both (the viewer drives all wires one way)")
     size = _size(args.size)
@@ -140,7 +140,7 @@ def _serve(viewer) -> None:
 
 
 def _export(viewer, args: argparse.Namespace, size: tuple[int, int]) -> dict[str, str]:
-    from .app import CliError
+    from .args import CliError
 
     written = {}
     if args.glb is not None:

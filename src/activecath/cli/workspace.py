@@ -15,7 +15,7 @@ __all__ = ["register"]
 
 def register(subparsers: Any) -> None:
     """Add ``workspace`` to the main parser's subparsers."""
-    from .app import _add_model_arguments
+    from .args import add_model_arguments
 
     p = subparsers.add_parser(
         "workspace", help="reachable tip set of a design: Sobol samples of the tensions, table, volume, figure",
@@ -27,7 +27,7 @@ def register(subparsers: Any) -> None:
         "--out/workspace.png (projections, the catheter at rest drawn in). Needs pyarrow ([sweeps] or "
         "[viewer]) and matplotlib ([report]). Exit status 3 when no sample converged.",
     )
-    _add_model_arguments(p)
+    add_model_arguments(p)
     p.add_argument("--samples", type=int, required=True, metavar="N", help="number of samples (>= 8)")
     p.add_argument("--seed", type=int, default=0, metavar="S", help="Sobol scrambling seed (default 0)")
     p.add_argument("--max-tension-n", metavar="T[,T...]",
@@ -41,21 +41,22 @@ def register(subparsers: Any) -> None:
 def cmd_workspace(args: argparse.Namespace) -> int:
     from ..kinematics import workspace
     from ..models.extras import require
+    from ..studies import workspace_files
     from ..studies.report.terminal import text_table
-    from .app import _load, _model, writable_folder
-    from .ik import _max_tension
+    from .args import load_design_arg, model_from_args, writable_folder
+    from .ik import max_tension
 
     require("pyarrow", "sweeps", "the workspace table")
     require("matplotlib", "report", "the workspace figure")
     writable_folder("--out", args.out)
-    cat = _load(args.design)
-    model = _model(args, cat)
-    limit = _max_tension(args.max_tension_n, cat)
+    cat = load_design_arg(args.design)
+    model = model_from_args(args, cat)
+    limit = max_tension(args.max_tension_n, cat)
     ws = workspace.sample(model, args.samples, args.seed, limit, progress=not args.json)
     try:
-        paths = workspace.write(ws, cat, args.out)
+        paths = workspace_files.write(ws, cat, args.out)
     except OSError as exc:
-        from .app import CliError
+        from .args import CliError
 
         raise CliError(f"--out {args.out}: cannot write the files: {exc.strerror or exc}") from None
     info = workspace._finite(workspace.summary(ws, cat))

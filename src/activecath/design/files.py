@@ -232,7 +232,7 @@ def _allowed(loc: tuple[Any, ...]) -> str:
     return noun
 
 
-def _why_not(kind: str, given: Any) -> str:
+def why_not(kind: str, given: Any) -> str:
     """Why a value of the wrong type was refused (the strict rules of the module docstring)."""
     if isinstance(given, bool) and kind in ("float_type", "int_type"):
         return " (a boolean is not a number)"
@@ -272,7 +272,7 @@ def _describe(error: dict[str, Any]) -> str:
         return f"{path}.{message}" if first in given else f"{path}: {message}"
     if kind.startswith("value_error"):
         return f"{path} = {_toml_text(given)}: {error['msg'].removeprefix('Value error, ')}"
-    return f"{path} = {_toml_text(given)}: must be {_allowed(loc)}{_why_not(kind, given)}"
+    return f"{path} = {_toml_text(given)}: must be {_allowed(loc)}{why_not(kind, given)}"
 
 
 def _hole_clashes(spec: DesignSpec) -> list[str]:

@@ -849,7 +849,7 @@ class Model(ABC):
         control = self.check_actuation(actuation)
         if on_failure not in ("raise", "flag"):
             raise ModelInputError(f"model {self.name!r}: on_failure must be 'raise' or 'flag', got {on_failure!r}")
-        from ._compile_clock import compile_seconds
+        from .compile_clock import compile_seconds
 
         compiled = compile_seconds()
         start = time.perf_counter()

@@ -38,7 +38,7 @@ from typing import Annotated, Any, Literal
 
 from pydantic import AfterValidator, BaseModel, ConfigDict, Discriminator, Field, Tag, ValidationError, model_validator
 
-from ...design.files import _why_not  # the strict rules of design files, worded the same
+from ...design.files import why_not  # the strict rules of design files, worded the same
 
 __all__ = ["ActuationSpec", "ModelEntry", "Range", "SweepError", "SweepSpec", "VarySpec", "read_sweep"]
 
@@ -236,7 +236,7 @@ def _describe(errors: list[dict[str, Any]]) -> str:
             elif isinstance(given, dict | list):
                 text = f"{path}: {message}"
             else:
-                text = f"{path} = {given!r}: {message}{_why_not(error['type'], given)}"
+                text = f"{path} = {given!r}: {message}{why_not(error['type'], given)}"
         seen.setdefault(path, text)  # a union gives one error per member: keep the first per field
     return "; ".join(seen.values())
 

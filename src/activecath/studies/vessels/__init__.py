@@ -37,6 +37,7 @@ _EXPORTS = {
     "VesselError": "._vessel",
     "DesignForResult": "._design_for",
     "design_for": "._design_for",
+    "RESIDUAL_FRACTION": "._fitting",
 }
 
 __all__ = sorted(_EXPORTS)

@@ -51,6 +51,7 @@ from numpy.typing import ArrayLike
 from ...design.fileio import write_text_atomic
 from ...design.units import MM
 from ._vessel import Branch, Segment, Vessel, VesselError
+from ._vtk import RADIUS_ARRAYS, VMTK_RADIUS  # noqa: F401 (the names a VTP radius is looked up by)
 
 __all__ = ["load_vessel", "phantom", "phantom_names", "save_vessel"]
 
@@ -58,9 +59,6 @@ _CSV_COLUMNS = ("x_mm", "y_mm", "z_mm", "radius_mm")
 _JSON_KEYS = {"format", "version", "name", "description", "source", "points_mm", "radius_mm", "segments",
               "branches", "smoothing_mm", "radius_smoothing_mm", "generator"}
 FORMAT = "activecath-vessel"
-VMTK_RADIUS = "MaximumInscribedSphereRadius"
-#: Point arrays taken as the radius (mm), in this order, when none is named.
-RADIUS_ARRAYS = (VMTK_RADIUS, "radii", "radius", "Radius")
 
 
 # --- public ---------------------------------------------------------------------------------------

@@ -79,6 +79,8 @@ class _Plane:
         ax.set_xlabel(f"mm along the path's {self.names[0]} principal axis")
         ax.set_ylabel(f"mm, {self.names[1]} axis")
 
+SNAPSHOTS = 6  #: catheter snapshots in the figure (the last step included)
+
 
 def _catheter_lines(result, k: int, plane: _Plane) -> tuple[NDArray, list[NDArray]]:
     shape = result.shapes[k]
@@ -119,7 +121,6 @@ def figure_png(result) -> bytes:
     """``navigation.png``: vessel, path and catheter snapshots; wall force, penetration, tensions."""
     from matplotlib import colormaps
 
-    from .navigation_files import SNAPSHOTS
 
     fig = Figure(figsize=(13.0, 11.0))
     outer = fig.add_gridspec(1, 2, width_ratios=(1.45, 1.0), wspace=0.15, left=0.06, right=0.98, top=0.93,

@@ -21,7 +21,7 @@ from ._pathfit import bends_from_tangents, roll_about_tangent
 from ._vessel import Vessel, VesselError
 
 if TYPE_CHECKING:
-    from .navigate import NavigationOptions, NavigationResult
+    from ._navigation_types import NavigationOptions, NavigationResult
 
 __all__ = ["Run", "disk_rim_points", "first_mode_damping_time"]
 
@@ -450,7 +450,7 @@ class Run:
 
     def result(self, reached: bool, reason: str, target_name: str, target_s: float,
                run_time: float) -> NavigationResult:
-        from .navigate import NavigationResult
+        from ._navigation_types import NavigationResult
 
         recs = self.records
         name = self.options.steering

@@ -54,16 +54,14 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.interpolate import BSpline, splprep
 from scipy.spatial import cKDTree
 
+from ._errors import VesselError
+
 __all__ = ["Branch", "Segment", "Vessel", "VesselError", "resolve_target"]
 
 _STRAIGHT_CURVATURE = 1.0  # 1/m (radius 1 m): below it the Frenet frame, and torsion, is noise
 _GRID_STEP = 5e-5  # m: the dense grid for frames and nearest-point queries (0.05 mm)
 _MIN_POINTS = 6  # a quintic spline needs six points
 PROXIMAL_SPAN = 5e-3  #: m from the ostium over which an unlabelled vessel's proximal diameter is taken
-
-
-class VesselError(ValueError):
-    """A vessel that cannot be built or read; the message names the row, field or value."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -173,7 +171,7 @@ class Vessel:
         object.__setattr__(self, "segments", tuple(self.segments))
         object.__setattr__(self, "branches", tuple(self.branches))
         self._check_segments()
-        from ._fitting import check_lumen_geometry
+        from ._lumen import check_lumen_geometry
 
         check_lumen_geometry(self)
 
@@ -287,7 +285,7 @@ class Vessel:
     def _radius_spline(self) -> BSpline | None:
         if self.radius_smoothing == 0:
             return None
-        from ._fitting import radius_spline
+        from ._lumen import radius_spline
 
         return radius_spline(self)
 

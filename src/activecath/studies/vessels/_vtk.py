@@ -24,6 +24,10 @@ __all__ = ["read_polydata_paths", "tree_paths"]
 _SAME_POINT = 1e-3  # mm: points closer than this are one node (1 um)
 _BRANCH_PROBE = 1.0  # mm along a branch where its direction is taken
 
+VMTK_RADIUS = "MaximumInscribedSphereRadius"
+#: Point arrays taken as the radius (mm), in this order, when none is named.
+RADIUS_ARRAYS = (VMTK_RADIUS, "radii", "radius", "Radius")
+
 
 def _read(path: Path):
     try:
@@ -132,7 +136,6 @@ def read_polydata_paths(
         As :func:`._fitting.measured_vessel` (None: estimated).
     """
     from ._fitting import measured_vessel
-    from ._io import RADIUS_ARRAYS
 
     xyz, cells, arrays = _read(path)
     wanted = [radius_array] if radius_array else list(RADIUS_ARRAYS)

@@ -47,7 +47,6 @@ FILES = {
     "vessel": "vessel.json",
 }
 MAX_FRAMES = 150  #: the animation shows at most this many steps (evenly picked, the last included)
-SNAPSHOTS = 6  #: catheter snapshots in the figure (the last step included)
 
 
 def write_navigation(result, directory: str | os.PathLike[str],
