@@ -265,3 +265,23 @@ def test_plotting_is_imported_only_where_a_figure_is_drawn():
 def test_module_size(name):
     lines = ALL_MODULES[name].read_text(encoding="utf-8").count("\n")
     assert lines <= MAX_LINES, f"{name} has {lines} lines (about 700 is the limit: split it by idea)"
+
+
+MAX_KERNEL_ARGUMENTS = 20
+
+
+def _jitted_functions():
+    for name, path in ALL_MODULES.items():
+        tree = ast.parse(path.read_text(encoding="utf-8"))
+        for node in ast.walk(tree):
+            if isinstance(node, ast.FunctionDef) and any("jit" in ast.unparse(d) for d in node.decorator_list):
+                yield name, node
+
+
+def test_kernels_take_layout_structs_not_long_argument_lists():
+    long = [
+        f"{name}.{node.name}: {len(node.args.args) + len(node.args.kwonlyargs)} arguments"
+        for name, node in _jitted_functions()
+        if len(node.args.args) + len(node.args.kwonlyargs) > MAX_KERNEL_ARGUMENTS
+    ]
+    assert not long, "jitted functions with more than about 20 arguments (pass a layout struct):\n" + "\n".join(long)

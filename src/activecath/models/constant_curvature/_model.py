@@ -35,6 +35,7 @@ from ..base import (
 )
 from . import _kernels as K
 from ._layout import Layout, build_layout
+from ._rows import RowsOut, Tables, solve_rows
 
 __all__ = ["ConstantCurvatureBatch", "ConstantCurvatureModel", "ConstantCurvatureOptions"]
 
@@ -112,7 +113,7 @@ class ConstantCurvatureBatch(BatchResult):
 
 @dataclass(frozen=True, slots=True)
 class _Rows:
-    """Raw kernel output for a batch (see :func:`._kernels.solve_rows`)."""
+    """Raw kernel output for a batch (see :func:`._rows.solve_rows`; its :class:`._rows.RowsOut`)."""
 
     b: NDArray[np.float64]
     tip_positions: NDArray[np.float64]
@@ -195,9 +196,9 @@ class ConstantCurvatureModel(Model):
         self._wires = np.ascontiguousarray(wires, dtype=float)
         self._pieces = np.ascontiguousarray(pieces, dtype=float)
         self._types = np.ascontiguousarray(types, dtype=float)
-        self._tables = (lay.A, lay.G0, lay.kinv, np.ascontiguousarray(sec), self._wires, self._types,
-                        self._pieces, lay.unguided, lay.pair_pieces, lay.pair_info,
-                        float(lay.outer_radius), float(lay.backbone_strain_limit))
+        self._tables = Tables(lay.A, lay.G0, lay.kinv, np.ascontiguousarray(sec), self._wires, self._types,
+                              self._pieces, lay.unguided, lay.pair_pieces, lay.pair_info,
+                              float(lay.outer_radius), float(lay.backbone_strain_limit))
         self._chord = opts.wire_path == "chord"
         self._offsets3 = np.column_stack([lay.offsets, np.zeros(lay.n_wires)])
 
@@ -214,8 +215,8 @@ class ConstantCurvatureModel(Model):
         """
         B = T.shape[0] if D.shape[0] == 1 else D.shape[0]  # a 1-row array applies to every row
         rows = _Rows.empty(B, self._lay.n_sec, self._lay.n_wires)
-        K.solve_rows(D, T, self._tables, self._chord, float(self.options.tolerance),
-                     int(self.options.max_iterations), rows.arrays())
+        solve_rows(D, T, self._tables, self._chord, float(self.options.tolerance),
+                   int(self.options.max_iterations), RowsOut(*rows.arrays()))
         if B and rows.status.max() > K.NON_FINITE:
             _raise_bad_row(D, T, int(np.flatnonzero(rows.status > K.NON_FINITE)[0]))
         return rows
