@@ -4,7 +4,7 @@ Why Sphinx with the PyData theme (and not mkdocs-material): every piece the site
 maintained Sphinx extension that reads our own sources, so nothing is written twice —
 numpydoc renders the numpydoc docstrings the code uses throughout; sphinx-gallery runs the
 scripts in ``examples/`` at build time and captures their figures (the gallery, including the
-viewer screenshots); sphinx-argparse documents the CLI from ``activecath.cli.build_parser``;
+viewer screenshots); sphinx-argparse documents the CLI from ``activecath.cli.app.build_parser``;
 myst-parser keeps the existing Markdown pages as they are. The build is strict: ``-W`` turns
 every warning into an error.
 """
