@@ -19,6 +19,7 @@ and sees imports that run only on some paths.
 from __future__ import annotations
 
 import ast
+import functools
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -132,6 +133,65 @@ def test_every_module_belongs_to_a_layer():
         if m != ROOT and top_package(m) not in LAYER and m not in {f"{ROOT}.__main__"}
     ]
     assert not stray, f"modules outside the layers {sorted(LAYER)}: {stray}"
+
+
+def test_every_internal_import_exists():
+    """An import of a module that is not there (a stale path after a move) fails here, not only
+    when the line that holds it runs."""
+    missing = [
+        f"{imp.importer}:{imp.line} imports {imp.target}"
+        for imp in INTERNAL
+        if imp.target not in ALL_MODULES
+    ]
+    assert not missing, "imports of modules that do not exist:\n" + "\n".join(missing)
+
+
+@functools.cache
+def _top_level_names(module: str) -> set[str] | None:
+    """Names a module defines at its top level; None when it has a module ``__getattr__``
+    (its names are computed) or star-imports."""
+    tree = ast.parse(ALL_MODULES[module].read_text(encoding="utf-8"))
+    names: set[str] = set()
+
+    def collect(body):
+        for node in body:
+            if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef | ast.ClassDef):
+                names.add(node.name)
+            elif isinstance(node, ast.Assign):
+                for t in node.targets:
+                    for n in ast.walk(t):
+                        if isinstance(n, ast.Name):
+                            names.add(n.id)
+            elif isinstance(node, ast.AnnAssign | ast.AugAssign) and isinstance(node.target, ast.Name):
+                names.add(node.target.id)
+            elif isinstance(node, ast.Import | ast.ImportFrom):
+                for alias in node.names:
+                    if alias.name == "*":
+                        names.add("*")
+                    names.add(alias.asname or alias.name.partition(".")[0])
+            elif isinstance(node, ast.If | ast.Try | ast.With):
+                for part in ("body", "orelse", "finalbody", "handlers"):
+                    collect(getattr(node, part, []) or [])
+            elif isinstance(node, ast.ExceptHandler):
+                collect(node.body)
+
+    collect(tree.body)
+    if "__getattr__" in names or "*" in names:
+        return None
+    return names
+
+
+def test_every_imported_name_exists():
+    """``from module import name``: the module defines ``name`` (a renamed helper left behind
+    fails here, not when the function that imports it first runs)."""
+    missing = []
+    for imp in INTERNAL:
+        if imp.name is None or imp.target not in ALL_MODULES:
+            continue
+        names = _top_level_names(imp.target)
+        if names is not None and imp.name not in names:
+            missing.append(f"{imp.importer}:{imp.line} imports {imp.name} from {imp.target}")
+    assert not missing, "names imported that their module does not define:\n" + "\n".join(missing)
 
 
 def test_imports_point_down():

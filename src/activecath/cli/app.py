@@ -7,16 +7,16 @@ a failure of ours, reported as an internal error).
 Start-up cost
 -------------
 Only what a command needs is imported, when it runs: this module imports the standard library
-alone at import time, ``solve --json`` loads numpy, the design file reader and one model, and
+and the argument helpers (:mod:`.args`, :mod:`.solve`: no numpy) at import time, ``solve --json`` loads numpy, the design file reader and one model, and
 only ``compare`` loads matplotlib, ``inverse`` scipy.optimize, ``export-mjcf`` MuJoCo.
 
 Adding a command from another module (the registry)
 ---------------------------------------------------
-A package outside this file (a sweep runner, a viewer, IK, workspace maps ...) contributes a
+A command module of this package (``cli/sweep.py``, ``cli/ik.py``, ...) contributes its
 command with one line in :data:`EXTRA_COMMANDS`::
 
     CommandEntry("sweep", "design x actuation sweeps to a Parquet dataset",
-                 "activecath.studies.sweep.cli:register", extra="sweeps"),
+                 "activecath.cli.sweep:register", extra="sweeps"),
 
 and a ``register(subparsers)`` function in the named module that adds the subparser of that
 name and sets its ``func``::
@@ -25,7 +25,7 @@ name and sets its ``func``::
         p = subparsers.add_parser("sweep", help="...", description="...")
         p.add_argument("design")
         p.add_argument("--json", action="store_true")
-        p.set_defaults(func=lazy("activecath.studies.sweep.run:cmd_sweep"))   # imported when run
+        p.set_defaults(func=lazy("activecath.studies.sweep.engine:run_command"))   # imported when run
 
 The rules that keep the CLI fast and whole:
 
