@@ -78,7 +78,7 @@ def test_key_follows_design_bounds_and_code(liu2020, monkeypatch):
 
 
 def test_code_version_hashes_the_sources_it_names():
-    root = S.Path(S.__file__).parent
+    root = S.Path(S.__file__).parents[1]
     for name in S._SOURCES:
         assert (root / name).exists(), name
     assert len(S._code_version()) == 64

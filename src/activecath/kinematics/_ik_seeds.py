@@ -36,10 +36,11 @@ CACHE_ENV = "ACTIVECATH_CACHE_DIR"
 #: Bumped when the table's layout or its construction changes in a way the source hash of
 #: :data:`_SOURCES` would not show.
 TABLE_FORMAT = 1
-#: Sources whose code decides the table's numbers (relative to the package): any change to
-#: them gives a new key. The design enters the key by value.
-_SOURCES = ("_ik_seeds.py", "_ik_step.py", "design.py", "geometry.py", "routing.py", "units.py",
-            "models/base.py", "models/_gate.py", "models/constant_curvature")
+#: Sources whose code decides the table's numbers (relative to ``activecath/``; a folder stands
+#: for its ``*.py`` files, not its subfolders): any change to them gives a new key. The design
+#: enters the key by value. ``models`` is the models' interface (Shape, the gate, the
+#: strategy ...), whichever of its modules a change lands in.
+_SOURCES = ("kinematics/_ik_seeds.py", "kinematics/_ik_step.py", "design", "models", "models/constant_curvature")
 
 _log = logging.getLogger(__name__)
 
@@ -168,7 +169,7 @@ def _code_version() -> str:
 
     from .. import __version__
 
-    root = Path(__file__).parent
+    root = Path(__file__).parents[1]
     digest = hashlib.sha256(f"{TABLE_FORMAT}|{__version__}|{np.__version__}|{scipy.__version__}|"
                             f"{numba.__version__}".encode())
     for name in _SOURCES:
