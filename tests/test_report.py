@@ -154,7 +154,7 @@ def test_paper_data_match_the_paper():
 def test_table_ii_is_stored_once_as_package_data():
     from importlib import resources
 
-    data = json.loads((resources.files("activecath") / "designs" / "liu2020_table2.json").read_text("utf-8"))
+    data = json.loads((resources.files("activecath.design") / "builtin" / "liu2020_table2.json").read_text("utf-8"))
     assert report.PaperTable.from_dict(data) == LIU2020_TABLE_II
     assert not (Path(__file__).parent / "data" / "liu2020_table2.json").exists()
 

@@ -333,7 +333,7 @@ def _is_users_value_error(exc: ValueError) -> bool:
         tb = tb.tb_next
     if last is None:
         return True
-    here = str(Path(__file__).resolve().parent)
+    here = str(Path(__file__).resolve().parents[1])  # activecath/, not cli/
     return str(Path(last.tb_frame.f_code.co_filename).resolve()).startswith(here)
 
 

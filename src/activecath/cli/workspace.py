@@ -59,7 +59,7 @@ def cmd_workspace(args: argparse.Namespace) -> int:
         from .args import CliError
 
         raise CliError(f"--out {args.out}: cannot write the files: {exc.strerror or exc}") from None
-    info = workspace._finite(workspace.summary(ws, cat))
+    info = workspace_files.json_safe(workspace.summary(ws, cat))
     if args.json:
         print(json.dumps({**info, "files": {k: str(v) for k, v in paths.items()}}, allow_nan=False))
         return 0 if info["converged"] else 3

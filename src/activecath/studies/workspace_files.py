@@ -16,7 +16,7 @@ from numpy.typing import NDArray
 from ..design.units import MM
 from ..kinematics.workspace import WorkspaceSamples, summary
 
-__all__ = ["manipulability_norm", "workspace_figure", "write"]
+__all__ = ["json_safe", "manipulability_norm", "workspace_figure", "write"]
 
 
 # --- files -------------------------------------------------------------------------------------
@@ -102,18 +102,18 @@ def write(ws: WorkspaceSamples, catheter, out_dir: str | Path) -> dict[str, Path
     paths = {"workspace.parquet": out / "workspace.parquet", "summary.json": out / "summary.json",
              "workspace.png": out / "workspace.png"}
     write_bytes_atomic(paths["workspace.parquet"], buffer.getvalue())
-    text = json.dumps(_finite(summary(ws, catheter)), indent=1, allow_nan=False) + "\n"
+    text = json.dumps(json_safe(summary(ws, catheter)), indent=1, allow_nan=False) + "\n"
     write_text_atomic(paths["summary.json"], text)
     write_bytes_atomic(paths["workspace.png"], figure_png(workspace_figure(ws, catheter)))
     return paths
 
 
-def _finite(value: Any) -> Any:
+def json_safe(value: Any) -> Any:
     """JSON-safe: non-finite floats become None."""
     if isinstance(value, dict):
-        return {k: _finite(v) for k, v in value.items()}
+        return {k: json_safe(v) for k, v in value.items()}
     if isinstance(value, list | tuple):
-        return [_finite(v) for v in value]
+        return [json_safe(v) for v in value]
     if isinstance(value, float) and not math.isfinite(value):
         return None
     return value

@@ -1,6 +1,6 @@
 """The paper's printed numbers: published tables stored as package data beside their design.
 
-Table II of Liu, Xu, Qi lives once, in ``activecath/designs/liu2020_table2.json`` (entries as
+Table II of Liu, Xu, Qi lives once, in ``activecath/design/builtin/liu2020_table2.json`` (entries as
 printed, their source, the errata); the report and the tests read it from there.
 """
 
@@ -112,7 +112,7 @@ def _load(name: str) -> PaperTable:
 
 
 #: Table II of Liu, Xu, Qi, "Simulation and Kinematic Modelling of a Wire-driven Active
-#: Interventional Catheter for PCI", as printed (package data ``designs/liu2020_table2.json``).
+#: Interventional Catheter for PCI", as printed (package data ``design/builtin/liu2020_table2.json``).
 LIU2020_TABLE_II = _load("liu2020_table2.json")
 
 _PAPER_TABLES = {LIU2020_TABLE_II.design: LIU2020_TABLE_II}
