@@ -136,7 +136,7 @@ def design_file_page() -> str:
             meaning = re.sub(r"\s+", " ", meaning).replace("|", "\\|")
             lines.append(f"| `{key}` | {unit} | {kind} | {need} | {allowed} | {meaning} |")
         lines.append("")
-    example = (Path(activecath.__file__).parent / "designs" / "liu2020.toml").read_text()
+    example = (Path(activecath.__file__).parent / "design" / "builtin" / "liu2020.toml").read_text()
     lines += ["## Example: the built-in `liu2020`", "", "```toml", example.rstrip(), "```", ""]
     return "\n".join(lines)
 
