@@ -11,7 +11,7 @@ from __future__ import annotations
 import importlib
 from types import ModuleType
 
-__all__ = ["EXTRA_OF", "install_hint", "require"]
+__all__ = ["EXTRA_OF", "ModelUnavailableError", "install_hint", "require"]
 
 #: Top-level module -> the extra that installs it (keep in step with pyproject.toml).
 EXTRA_OF: dict[str, str] = {
@@ -26,6 +26,12 @@ EXTRA_OF: dict[str, str] = {
 }
 
 
+class ModelUnavailableError(RuntimeError):
+    """A registered model, or a command's optional part, that cannot be used here (module or
+    dependency missing). Re-exported as :class:`activecath.models.errors.ModelUnavailableError`;
+    defined here, below the models, so that this module imports nothing of the package."""
+
+
 def install_hint(exc: ImportError) -> str | None:
     """``pip install 'activecath[extra]'`` for an ImportError of an extra's module, else None."""
     missing = (exc.name or "").partition(".")[0]
@@ -36,13 +42,11 @@ def install_hint(exc: ImportError) -> str | None:
 
 
 def require(module: str, extra: str, what: str) -> ModuleType:
-    """Import ``module`` or raise :class:`~activecath.models.base.ModelUnavailableError`
-    saying that ``what`` needs the extra ``extra``."""
+    """Import ``module`` or raise :class:`ModelUnavailableError` saying that ``what`` needs the
+    extra ``extra``."""
     try:
         return importlib.import_module(module)
     except ImportError as exc:
-        from .models.base import ModelUnavailableError
-
         raise ModelUnavailableError(
             f"{what} need{'s' if not what.endswith('s') else ''} {module.partition('.')[0]}, which is not "
             f"installed here; install it with: pip install 'activecath[{extra}]'"

@@ -1,4 +1,9 @@
-"""Model registry: every model by name, behind one interface (:class:`~.base.Model`).
+"""Model registry: every model by name, behind one interface (:class:`~.model.Model`).
+
+The interface, one small module each: :mod:`.errors`, :mod:`.actuation`, :mod:`.state`
+(ModelState), :mod:`.shape` (Shape, SolverInfo), :mod:`.solutions`, :mod:`.batch`,
+:mod:`.model` (Model, Capabilities); :func:`assemble` builds every Shape. :mod:`.base` re-exports
+them under the former name.
 
 Models are imported on first use, so a missing optional engine (e.g. MuJoCo) affects only the
 model that needs it, and :func:`available_models` can say why: for an engine that an extra
@@ -11,9 +16,38 @@ import importlib
 from typing import Any
 
 from ..design import Catheter
-from .base import Model, ModelUnavailableError
+from ..extras import install_hint
+from ._assemble import assemble
+from .actuation import Actuation, BendTarget, WireControl, WireFriction
+from .batch import BatchResult
+from .errors import ConvergenceError, ModelInputError, ModelUnavailableError
+from .model import Capabilities, Model
+from .shape import Shape, SolverInfo
+from .solutions import InverseSolution, TipSolution
+from .state import ModelState
 
-__all__ = ["available_models", "get_model", "model_class", "model_names"]
+__all__ = [
+    "Actuation",
+    "BatchResult",
+    "BendTarget",
+    "Capabilities",
+    "ConvergenceError",
+    "InverseSolution",
+    "Model",
+    "ModelInputError",
+    "ModelState",
+    "ModelUnavailableError",
+    "Shape",
+    "SolverInfo",
+    "TipSolution",
+    "WireControl",
+    "WireFriction",
+    "assemble",
+    "available_models",
+    "get_model",
+    "model_class",
+    "model_names",
+]
 
 _REGISTRY: dict[str, str] = {
     "constant_curvature": "activecath.models.constant_curvature:ConstantCurvatureModel",
@@ -48,8 +82,6 @@ def model_class(name: str) -> type[Model]:
         module = importlib.import_module(module_name)
         return getattr(module, attr)
     except ImportError as exc:
-        from ..extras import install_hint
-
         hint = install_hint(exc)
         raise ModelUnavailableError(f"model {name!r} is not available: {hint or exc}") from exc
     except AttributeError as exc:
@@ -66,7 +98,6 @@ def get_model(name: str, catheter: Catheter | None = None, **options: Any) -> Mo
         while building it (never a foreign exception: the engine's text stays on the chain).
     """
     from ..config import load_design
-    from .base import ModelInputError
 
     cls = model_class(name)
     cat = load_design(catheter)

@@ -28,16 +28,19 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
+from ._gate import discrete_turning
+from .errors import ConvergenceError, ModelInputError
+
 if TYPE_CHECKING:  # pragma: no cover
-    from .base import Actuation, Model, Shape
+    from .actuation import Actuation
+    from .model import Model
+    from .shape import Shape
 
 __all__ = ["finite_difference_compliance", "finite_difference_jacobian", "pose_at", "rotation_delta"]
 
 
 def rotation_delta(Ra: NDArray[np.float64], Rb: NDArray[np.float64]) -> NDArray[np.float64]:
     """Base-frame rotation vector phi with ``Rb = exp([phi]x) Ra`` (exact for any angle < pi)."""
-    from ._gate import discrete_turning
-
     # discrete_turning gives rotvec(A^T B) for frames A, B; A = Rb^T, B = Ra^T gives rotvec(Rb Ra^T)
     return discrete_turning(np.stack([Rb.T, Ra.T]))[0]
 
@@ -50,8 +53,6 @@ def pose_at(shape: Shape, at: float | None) -> tuple[NDArray[np.float64], NDArra
 
     L = shape.catheter.length
     if not (math.isfinite(at) and 0.0 <= at <= L):
-        from .base import ModelInputError
-
         raise ModelInputError(f"at = {at!r} m must be an arc length in [0, {L:g}] m")
     p, R = poses_at(np.array([at]), shape.s, shape.positions, shape.rotations)
     return p[0], R[0]
@@ -66,8 +67,6 @@ def _scales(model: Model) -> tuple[float, float, float]:
 
 
 def _solved(model: Model, actuation: Actuation, shape: Shape | None) -> Shape:
-    from .base import ConvergenceError
-
     if shape is None:
         shape = model.solve(actuation)
     if not shape.info.converged:
@@ -95,8 +94,6 @@ def finite_difference_jacobian(model: Model, actuation: Actuation, wrt: str = "t
                                relative_step: float = 1e-4) -> NDArray[np.float64]:
     """(6, n_wires) Jacobian by differences of warm-started solves (see the module docstring)."""
     from dataclasses import replace
-
-    from .base import ModelInputError
 
     if wrt not in ("tensions", "displacements"):
         raise ModelInputError(f"model {model.name!r}: wrt must be 'tensions' or 'displacements', got {wrt!r}")

@@ -192,7 +192,7 @@ def load_navigation(directory: str | os.PathLike[str]) -> NavigationReplay:
         Not a navigation folder, or a file missing or unreadable (named).
     """
     from ..config import load_design
-    from ..models.base import Shape, SolverInfo
+    from ..models import SolverInfo, assemble
     from ._io import load_vessel
 
     folder = Path(directory)
@@ -219,7 +219,7 @@ def load_navigation(directory: str | os.PathLike[str]) -> NavigationReplay:
     for k in range(n):
         info = SolverInfo(converged=bool(arrays["quasi_static"][k]),
                           message=f"replay of step {k} ({arrays['insertion'][k] / MM:.2f} mm)")
-        shapes.append(Shape(
+        shapes.append(assemble(
             model="multibody", catheter=catheter, s=arrays["s"], positions=arrays["positions"][k],
             rotations=arrays["rotations"][k], wire_lengths=arrays["wire_lengths"][k],
             wire_displacements=arrays["wire_displacements"][k], wire_tensions=arrays["wire_tensions"][k],

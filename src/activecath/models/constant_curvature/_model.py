@@ -18,6 +18,7 @@ from numpy.typing import ArrayLike, NDArray
 from ...design import Catheter
 from ...geometry import bend_vector
 from ...units import MM
+from .._assemble import assemble
 from ..base import (
     DISPLACEMENT,
     TENSION,
@@ -33,6 +34,7 @@ from ..base import (
     SolverInfo,
     WireControl,
 )
+from ..model import Guess
 from . import _kernels as K
 from ._layout import Layout, build_layout
 
@@ -250,7 +252,7 @@ class ConstantCurvatureModel(Model):
         i, k = np.unravel_index(int(np.argmin(margin)), margin.shape)
         return int(i), int(k)
 
-    def _solve(self, actuation: Actuation, control: WireControl, initial_guess: Shape | None) -> Shape:
+    def _solve(self, actuation: Actuation, control: WireControl, guess: Guess) -> Shape:
         D = np.where(control.displaced, control.value, np.nan)[None]
         T = np.where(control.tensioned, control.value, np.nan)[None]
         return self._shape(self._solve_rows(D, T), 0)
@@ -274,7 +276,7 @@ class ConstantCurvatureModel(Model):
         paths = tuple(positions[f] + rotations[f] @ self._offsets3[i] for i, f in enumerate(lay.wire_faces))
         D = np.abs(rows.displacements[r][~np.isnan(rows.displacements[r])])
         delta = self._lay.inside - rows.wire_lengths[r]
-        return Shape(
+        return assemble(
             model=self.name,
             catheter=self.catheter,
             s=lay.s.copy(),

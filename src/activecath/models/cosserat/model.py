@@ -97,7 +97,7 @@ from numpy.typing import NDArray
 from ...design import Catheter
 from .. import _rod_kernels as RK
 from .. import _strategy as S
-from .._assemble import assemble
+from .._assemble import assemble, wire_displacements
 from ..base import (
     DISPLACEMENT,
     TENSION,
@@ -113,9 +113,11 @@ from ..base import (
     batch_arrays,
     in_parallel,
 )
+from ..model import Guess
 from . import _kernels as K
 from ._plan import Layout, Plan, make_layout, make_plan
 from ._problem import CosseratProblem
+from ._state import CosseratState
 
 __all__ = ["CosseratModel", "CosseratOptions", "FastResult"]
 
@@ -206,7 +208,7 @@ class FastResult:
     residual: float
     error_estimate: float = math.inf
     reason: str = ""
-    state: S.WarmState | None = field(default=None, repr=False)
+    state: CosseratState | None = field(default=None, repr=False)
 
 
 class CosseratModel(Model):
@@ -227,6 +229,7 @@ class CosseratModel(Model):
     capabilities = Capabilities(tip_force=True, tip_moment=True, gravity=True, wire_compliances=True,
                                 wire_friction=True)
     Options = CosseratOptions
+    State = CosseratState
     assumptions = (
         "Cosserat rod: bending, torsion, shear and extension, linear elastic, straight at rest",
         "wires frictionless (or, given Actuation.wire_friction, capstan tension along the routing), routed at "
@@ -366,18 +369,14 @@ class CosseratModel(Model):
                                actuation.tip_force, actuation.tip_moment, g])
 
     # --- the solve ---------------------------------------------------------------------------
-    def _warm_state(self, initial_guess, actuation: Actuation, control: WireControl) -> S.WarmState | None:
+    def _warm_state(self, guess: Guess, actuation: Actuation, control: WireControl) -> S.WarmState | None:
+        if guess.state is not None:
+            return guess.state.warm
+        initial_guess = guess.shape
         if initial_guess is None:
             return None
-        if isinstance(initial_guess, S.WarmState):  # e.g. a TipSolution's state
-            return initial_guess
-        if isinstance(initial_guess, FastResult):
-            return initial_guess.state
-        if not isinstance(initial_guess, Shape) or initial_guess.catheter != self.catheter:
-            return None
-        if initial_guess.model == self.name and isinstance(initial_guess.state, S.WarmState):
-            return initial_guess.state
-        # another model's shape: its tensions, and the base moment its geometry implies
+        # a shape without a warm state (another model's): its tensions, and the base moment its
+        # geometry implies
         g = np.empty(3 + self.catheter.wire_count)
         g[:3] = self._moment_balance(actuation, initial_guess.s, initial_guess.positions)
         g[3:] = np.where(control.tensioned, control.value,
@@ -453,9 +452,9 @@ class CosseratModel(Model):
             continuation_allowed=opts.continuation, error_control=opts.error_control,
         )
 
-    def _solve(self, actuation: Actuation, control: WireControl, initial_guess: Shape | None) -> Shape:
+    def _solve(self, actuation: Actuation, control: WireControl, guess: Guess) -> Shape:
         self._check_routing(control)
-        warm = self._warm_state(initial_guess, actuation, control)
+        warm = self._warm_state(guess, actuation, control)
         fast = self._fast_lane(actuation, control, warm)
         if fast is None and warm is not None:
             fast = self._fast_lane(actuation, control, None)  # the cold row before the full strategy
@@ -514,8 +513,7 @@ class CosseratModel(Model):
         rotations = 0.5 * np.einsum("nij,njk->nik", raw, 3.0 * np.eye(3) - gram)
         held = control.displaced
         tau = np.where(slack, 0.0, tau)
-        shortening = self._straight - wire_lengths
-        displacements = np.where(held, control.value, shortening + comp * tau)
+        displacements = wire_displacements(held, control.value, self._straight - wire_lengths, comp * tau)
         message = info["message"]
         if info["converged"] and np.any(slack):
             message += f"; wire {', '.join(str(i + 1) for i in np.flatnonzero(slack))} slack"
@@ -543,7 +541,7 @@ class CosseratModel(Model):
         return assemble(
             model=self.name, catheter=cat, s=plan.sample_s, positions=positions, rotations=rotations,
             wire_lengths=wire_lengths, wire_displacements=displacements, wire_tensions=tau,
-            wire_slack=slack, wire_routing="offset", state=state,
+            wire_slack=slack, wire_routing="offset", state=None if state is None else CosseratState(state),
             curvatures=strains, internal_forces=forces("internal_forces"),
             internal_moments=forces("internal_moments"),
             info=SolverInfo(converged=info["converged"], iterations=info["iterations"], residual=info["residual"],
@@ -558,14 +556,14 @@ class CosseratModel(Model):
         tip_moment=None,
         gravity=None,
         initial_base_moment=None,
-        initial_guess: FastResult | Shape | None = None,
+        initial_guess: FastResult | Shape | CosseratState | None = None,
         on_failure: str = "raise",
     ) -> FastResult:
         """Tension-controlled solve returning the tip pose only (no :class:`Shape`).
 
         The same strategy as :meth:`solve` (error control, warm starts, the plausibility of
         the tip is not gated: use :meth:`solve` for a checked shape). ``initial_guess``: a
-        previous :class:`FastResult` (or Shape) of this model; ``initial_base_moment`` (3,) N·m
+        previous :class:`FastResult` (or Shape, or state) of this model; ``initial_base_moment`` (3,) N·m
         starts the base moment when there is none.
 
         Raises
@@ -587,7 +585,9 @@ class CosseratModel(Model):
                               tip_moment=np.zeros(3) if tip_moment is None else tip_moment, gravity=gravity)
         control = self.check_actuation(actuation)
         self._check_routing(control)
-        warm = self._warm_state(initial_guess, actuation, control)
+        if isinstance(initial_guess, FastResult):
+            initial_guess = initial_guess.state
+        warm = self._warm_state(self.resolve_guess(initial_guess), actuation, control)
         if warm is None and initial_base_moment is not None:
             g = np.concatenate([np.asarray(initial_base_moment, dtype=float).reshape(3), tau])
             warm = S.WarmState(levels={1: (g, np.zeros(cat.wire_count, bool), None)}, fine=1,
@@ -606,7 +606,7 @@ class CosseratModel(Model):
         fast = FastResult(tip_position=p, tip_rotation=R, base_moment=out.g[:3].copy(), converged=bool(out.ok),
                           iterations=int(result.iterations), residual=float(out.residual),
                           error_estimate=float(result.error_estimate), reason=out.reason if not out.ok else "",
-                          state=state)
+                          state=None if state is None else CosseratState(state))
         if not fast.converged and on_failure == "raise":
             raise ConvergenceError(f"model 'cosserat' (solve_tensions) did not converge: {out.reason}")
         return fast
@@ -685,7 +685,8 @@ class CosseratModel(Model):
         shortening = self._straight[None, :] - lengths
         out = dict(
             tip_positions=tip_p, tip_rotations=tip_R, bending_angles=theta, bending_directions=beta,
-            tensions=T.copy(), displacements=shortening + self._compliance[None, :] * T,
+            tensions=T.copy(),
+            displacements=wire_displacements(False, np.nan, shortening, self._compliance[None, :] * T),
             wire_lengths=lengths, max_strain=strain, solve_time=np.full(B, elapsed / max(B, 1)),
         )
         slack = np.zeros((B, cat.wire_count), dtype=bool)
@@ -867,10 +868,10 @@ class CosseratModel(Model):
     def _solved_state(self, actuation: Actuation, shape: Shape | None) -> S.WarmState:
         if shape is None:
             shape = self.solve(actuation)
-        if not shape.info.converged or not isinstance(shape.state, S.WarmState):
+        if not shape.info.converged or not isinstance(shape.state, CosseratState):
             raise ConvergenceError(f"model 'cosserat': no derivative at a point that did not converge: "
                                    f"{shape.info.message}", shape)
-        return shape.state
+        return shape.state.warm
 
     def jacobian(self, actuation: Actuation, wrt: str = "tensions", *, at: float | None = None,
                  shape: Shape | None = None) -> NDArray[np.float64]:
@@ -904,7 +905,7 @@ class CosseratModel(Model):
         n = self.catheter.wire_count
         try:
             self._check_routing(control)
-            warm = self._warm_state(initial_guess, actuation, control)
+            warm = self._warm_state(self.resolve_guess(initial_guess), actuation, control)
             fast = self._fast_lane(actuation, control, warm)
             if fast is None and warm is not None:
                 fast = self._fast_lane(actuation, control, None)
@@ -929,4 +930,5 @@ class CosseratModel(Model):
             return TipSolution(position=np.full(3, np.nan), rotation=np.full((3, 3), np.nan),
                                jacobian=np.full((6, n), np.nan), tensions=np.full(n, np.nan),
                                converged=False, reason=str(numerical_failure(self.name, "solve_tip", exc)))
-        return TipSolution(position=p, rotation=R, jacobian=J, tensions=tau, converged=True, state=state)
+        return TipSolution(position=p, rotation=R, jacobian=J, tensions=tau, converged=True,
+                           state=CosseratState(state))

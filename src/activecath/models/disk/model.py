@@ -102,8 +102,8 @@ cited for the catheter it describes.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
-from typing import Literal
+from dataclasses import dataclass, replace
+from typing import ClassVar, Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -112,7 +112,7 @@ from ...design import Catheter
 from ...geometry import arc_poses
 from ...routing import wire_face_arc_lengths
 from .. import _strategy as S
-from .._assemble import assemble
+from .._assemble import assemble, wire_displacements
 from ..base import (
     DISPLACEMENT,
     TENSION,
@@ -124,6 +124,8 @@ from ..base import (
     SolverInfo,
     WireControl,
 )
+from ..model import Guess
+from ..state import ModelState
 from . import _kernels as K
 from ._problem import DiskProblem
 
@@ -199,7 +201,7 @@ class DiskOptions:
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
-class DiskState:
+class DiskState(ModelState):
     """What a solve leaves for the next one on a path (``Shape.state``).
 
     Attributes
@@ -212,11 +214,24 @@ class DiskState:
     warm : WarmState
         The strategy's per-level solutions (unknowns, local gap solutions, Jacobians) for the
         next solve's warm start.
+    wire_tensions, wire_displacements : ndarray (n_wires,)
+        The solve's puller tensions (N) and pulls (m): the command the next solve's sliding
+        directions are measured from (:meth:`DiskModel.sliding_directions`).
     """
 
+    model: ClassVar[str] = "disk"
     sliding: NDArray[np.float64]
     chord_tensions: NDArray[np.float64]
     warm: S.WarmState | None = None
+    wire_tensions: NDArray[np.float64] | None = None
+    wire_displacements: NDArray[np.float64] | None = None
+
+    def mismatch(self, model: Model) -> str | None:
+        n = model.catheter.wire_count
+        return (self.wrong_size("sliding", self.sliding, (n,))
+                or (None if self.wire_tensions is None else self.wrong_size("wire_tensions", self.wire_tensions, (n,)))
+                or (None if self.wire_displacements is None
+                    else self.wrong_size("wire_displacements", self.wire_displacements, (n,))))
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -257,6 +272,7 @@ class DiskModel(Model):
 
     name = "disk"
     capabilities = Capabilities(tip_force=True, tip_moment=True, gravity=False, wire_friction=True)
+    State = DiskState
     Options = DiskOptions
     assumptions = (
         "rigid disks of the design's thickness; load-free Cosserat rod between disks",
@@ -392,34 +408,32 @@ class DiskModel(Model):
         return self._gap_steps.copy()
 
     # --- history -----------------------------------------------------------------------------
-    def _previous(self, initial_guess: Shape | None) -> tuple[DiskState | None, Shape | None]:
-        if (
-            initial_guess is not None
-            and initial_guess.model == self.name
-            and isinstance(initial_guess.state, DiskState)
-            and initial_guess.catheter == self.catheter
-        ):
-            return initial_guess.state, initial_guess
-        return None, None
+    def _previous(self, previous: Guess | Shape | DiskState | None) -> DiskState | None:
+        if isinstance(previous, Guess):
+            return previous.state
+        if isinstance(previous, Shape):
+            return self.resolve_guess(previous).state
+        return previous
 
-    def sliding_directions(self, control: WireControl, previous: Shape | None) -> NDArray[np.float64]:
+    def sliding_directions(self, control: WireControl, previous: Guess | Shape | DiskState | None
+                           ) -> NDArray[np.float64]:
         """+1 (pulling) or -1 (releasing) per wire, from the change of its command.
 
         Compared with the previous state's puller tension (tension control) or pull
         (displacement control); an unchanged command (within 1e-12 relative) or a free wire
         keeps the previous direction. Without a previous state: ``initial_sliding``.
         """
-        state, prev = self._previous(previous)
+        state = self._previous(previous)
         n = self.catheter.wire_count
         start = 1.0 if self.options.initial_sliding == "pull" else -1.0
         if state is None:
             return np.full(n, start)
         sigma = state.sliding.copy()
         for i in range(n):
-            if control.mode[i] == TENSION:
-                before = prev.wire_tensions[i]
-            elif control.mode[i] == DISPLACEMENT:
-                before = prev.wire_displacements[i]
+            if control.mode[i] == TENSION and state.wire_tensions is not None:
+                before = state.wire_tensions[i]
+            elif control.mode[i] == DISPLACEMENT and state.wire_displacements is not None:
+                before = state.wire_displacements[i]
             else:
                 continue
             change = control.value[i] - before
@@ -429,16 +443,16 @@ class DiskModel(Model):
         return sigma
 
     # --- the solve -----------------------------------------------------------------------------
-    def _solve(self, actuation: Actuation, control: WireControl, initial_guess: Shape | None) -> Shape:
+    def _solve(self, actuation: Actuation, control: WireControl, guess: Guess) -> Shape:
         opts = self.options
-        state, _ = self._previous(initial_guess)
+        state = guess.state
         if actuation.wire_friction is not None:
             # the history-aware loop's state (activecath.models._history): its sliding
             # directions and coefficients drive this model's own capstan law at every hole
             sigma = actuation.wire_friction.sliding.copy()
             mu = actuation.wire_friction.coefficients if self.options.friction else np.zeros_like(self._mu)
         else:
-            sigma = self.sliding_directions(control, initial_guess)
+            sigma = self.sliding_directions(control, guess)
             mu = self._mu
         sm = sigma * mu
         held = control.displaced
@@ -546,7 +560,8 @@ class DiskModel(Model):
         centers = p_disk - R_disk[:, :, 2] * (0.5 * self._disk_t)[:, None]
         stretch = mo.TL * self._inv_ea + self._series * mo.tau
         geometric = self._straight - mo.path
-        displacements = np.where(held, pulls, geometric + stretch)
+        displacements = wire_displacements(held, pulls, geometric, stretch)
+        state = replace(state, wire_tensions=tensions.copy(), wire_displacements=displacements.copy())
         wire_rows = lv["wire_rows"]
 
         def paths(shape: Shape):

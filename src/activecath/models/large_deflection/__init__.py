@@ -130,11 +130,13 @@ from ._elastica import (
     paper_moment_arm,
 )
 from ._model import LargeDeflectionModel, LargeDeflectionOptions
+from ._state import LargeDeflectionState
 
 __all__ = [
     "EquivalentBar",
     "LargeDeflectionModel",
     "LargeDeflectionOptions",
+    "LargeDeflectionState",
     "bar_length_residual",
     "bend_from_load",
     "exact_moment_arm",

@@ -14,7 +14,7 @@ from scipy.optimize import brentq
 from ...design import Catheter
 from ...geometry import bend_vector
 from ...routing import wire_paths as routed_wire_paths
-from .._assemble import assemble
+from .._assemble import assemble, wire_displacements
 from ..base import (
     Actuation,
     BendTarget,
@@ -26,6 +26,7 @@ from ..base import (
     SolverInfo,
     WireControl,
 )
+from ..model import Guess
 from ._elastica import (
     _EPS,
     EquivalentBar,
@@ -38,6 +39,7 @@ from ._elastica import (
     bend_from_load,
     load_from_bend,
 )
+from ._state import LargeDeflectionState
 
 __all__ = ["LargeDeflectionModel", "LargeDeflectionOptions"]
 
@@ -135,6 +137,7 @@ class LargeDeflectionModel(Model):
 
     name = "large_deflection"
     capabilities = Capabilities(tip_force=False, tip_moment=False, gravity=False)
+    State = LargeDeflectionState
     Options = LargeDeflectionOptions
     assumptions = (
         "weight ignored, no twist, backbone inextensible (paper Sec. III.A, assumptions 1-3)",
@@ -358,11 +361,9 @@ class LargeDeflectionModel(Model):
         return _State(bars, t, bool(ok), message, steps)
 
     # --- the Model interface ------------------------------------------------------------------
-    def _solve(self, actuation: Actuation, control: WireControl, initial_guess: Shape | None) -> Shape:
-        guess = None
-        if initial_guess is not None and initial_guess.model == self.name:
-            guess = initial_guess.wire_tensions
-        state = self._solve_control(control, guess)
+    def _solve(self, actuation: Actuation, control: WireControl, guess: Guess) -> Shape:
+        start = None if guess.state is None else guess.state.tensions
+        state = self._solve_control(control, start)
         return self._shape(state, control)
 
     def _shape(self, state: _State, control: WireControl | None = None) -> Shape:
@@ -375,10 +376,10 @@ class LargeDeflectionModel(Model):
         curv = np.column_stack([-kappa * np.sin(beta), kappa * np.cos(beta), np.zeros_like(kappa)])
         shortening = self._shortening(bars)
         wire_lengths = cat.wire_inside_lengths - shortening
-        displacements = shortening + self._compliance * state.tensions
+        held = np.zeros(cat.wire_count, dtype=bool) if control is None else control.displaced
+        displacements = wire_displacements(held, np.nan if control is None else control.value, shortening,
+                                           self._compliance * state.tensions)
         if control is not None and np.any(control.displaced):
-            held = control.displaced
-            displacements = np.where(held, control.value, displacements)
             slack = held & (state.tensions <= 0.0)
             gap = np.where(held & ~slack, np.abs(shortening + self._compliance * state.tensions
                                                  - control.value), 0.0)
@@ -428,7 +429,7 @@ class LargeDeflectionModel(Model):
                     "k": [b.k for b in bars],
                 },
             ),
-            state=bars,
+            state=LargeDeflectionState(bars=tuple(bars), tensions=state.tensions.copy()),
         )
 
     # --- geometry ------------------------------------------------------------------------------

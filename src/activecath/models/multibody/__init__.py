@@ -32,6 +32,7 @@ from ._model import (  # noqa: E402
     simulate_pull,
 )
 from ._obstacles import LumenObstacle, PlaneObstacle, TubeObstacle  # noqa: E402
+from ._state import MultibodyState  # noqa: E402
 
 __all__ = [
     "ChainLayout",
@@ -41,6 +42,7 @@ __all__ = [
     "MjcfReloadWarning",
     "MultibodyModel",
     "MultibodyOptions",
+    "MultibodyState",
     "PlaneObstacle",
     "PullHistory",
     "TubeObstacle",

@@ -95,6 +95,7 @@ from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation
 
 from ...design import Catheter
+from .._assemble import assemble, wire_displacements
 from ..base import (
     DISPLACEMENT,
     TENSION,
@@ -107,11 +108,13 @@ from ..base import (
     WireControl,
     section_bends,
 )
+from ..model import Guess
 from ._history import PullHistory, run_pull_history
 from ._layout import ChainLayout, ChainSize, chain_layout, chain_size, dof_for_memory
 from ._obstacles import LumenObstacle, PlaneObstacle, TubeObstacle
 from ._obstacles import is_number as _is_real
 from ._spec import chain_spec, mjcf_text
+from ._state import MultibodyState
 from ._statics import Workspace
 
 __all__ = [
@@ -283,6 +286,7 @@ class MultibodyModel(Model):
 
     name = "multibody"
     capabilities = Capabilities(tip_force=True, tip_moment=True, gravity=True)
+    State = MultibodyState
     Options = MultibodyOptions
     assumptions = (
         "rigid disks; the fixed base plate is welded to the world (paper Sec. IV, Fig. 6)",
@@ -484,15 +488,15 @@ class MultibodyModel(Model):
                 self._data_pool.append(d)
 
     # --- solving ----------------------------------------------------------------------------
-    def _solve(self, actuation: Actuation, control: WireControl, initial_guess: Shape | None) -> Shape:
+    def _solve(self, actuation: Actuation, control: WireControl, guess: Guess) -> Shape:
         opts = self.options
         limit = opts.force_limit
         if np.any(np.where(control.tensioned, control.value, 0.0) > limit):
             raise ModelInputError(f"model 'multibody': actuation.tensions exceed options.force_limit = {limit:g} N")
         with quiet_mujoco():
             with self._workspace(control, actuation) as ws:
-                shape = self._solve_in(ws, control, initial_guess)
-            if initial_guess is None or shape.info.converged:
+                shape = self._solve_in(ws, control, guess.state)
+            if guess.state is None or shape.info.converged:
                 return shape
             # A warm start never does worse than a cold one: retry from the straight catheter.
             with self._workspace(control, actuation) as ws:
@@ -502,24 +506,18 @@ class MultibodyModel(Model):
             extra = dict(shape.info.extra, warm_start="failed; retried from the straight catheter")
             return shape.with_info(extra=extra)
 
-    def _solve_in(self, ws: Workspace, control: WireControl, initial_guess: Shape | None) -> Shape:
+    def _solve_in(self, ws: Workspace, control: WireControl, state: MultibodyState | None) -> Shape:
         opts = self.options
         m, d = ws.m, ws.d
         q = m.qpos0.copy()  # the straight catheter (unit quaternions for ball joints)
         tensions_guess = None  # cold: the linearized chain's taut set
-        if (
-            initial_guess is not None
-            and initial_guess.model == self.name
-            and isinstance(initial_guess.state, dict)
-            and np.shape(initial_guess.state.get("qpos")) == (m.nq,)
-            and np.all(np.isfinite(initial_guess.state["qpos"]))
-        ):
-            q = np.array(initial_guess.state["qpos"], dtype=np.float64)
+        if state is not None:  # checked to fit this chain by Model.resolve_guess
+            q = np.array(state.qpos, dtype=np.float64)
             mujoco.mj_normalizeQuat(m, q)
-            same = np.array_equal(initial_guess.state.get("mode"), control.mode)
-            ws.ramp_from = np.array(initial_guess.state["ctrl"]) if same else None
+            same = state.mode is not None and np.array_equal(state.mode, control.mode)
+            ws.ramp_from = np.array(state.ctrl) if same and state.ctrl is not None else None
             if same:
-                tensions_guess = np.maximum(np.nan_to_num(initial_guess.wire_tensions), 0.0)
+                tensions_guess = np.maximum(np.nan_to_num(state.tensions), 0.0)
         held = control.displaced
         target = np.where(held, control.value, 0.0)
         settled = True
@@ -588,9 +586,8 @@ class MultibodyModel(Model):
                 "max_penetration": penetration,
             },
         )
-        shape = self._shape_from_state(d, tau, info, pulls=np.where(held, target, np.nan))
-        shape.state.update(ctrl=ws.ctrl.copy(), mode=control.mode.copy())
-        return shape
+        return self._shape_from_state(d, tau, info, pulls=np.where(held, target, np.nan), ctrl=ws.ctrl.copy(),
+                                      mode=control.mode.copy())
 
     def _settle_with_servo(self, ws: Workspace, q: NDArray[np.float64]) -> tuple[NDArray[np.float64], int, int]:
         """The settle solver (obstacles): damped dynamics with the pull servos, polished by
@@ -626,9 +623,12 @@ class MultibodyModel(Model):
 
     # --- results ----------------------------------------------------------------------------
     def _shape_from_state(self, d: mujoco.MjData, tensions: NDArray[np.float64], info: SolverInfo,
-                          pulls: NDArray[np.float64]) -> Shape:
-        """The one place a :class:`Shape` is built: from MuJoCo data whose kinematics and
-        tendons are current, the wire tensions, and the commanded pulls (NaN = not held)."""
+                          pulls: NDArray[np.float64], ctrl: NDArray[np.float64] | None = None,
+                          mode: NDArray[np.int64] | None = None) -> Shape:
+        """The one place this model builds a :class:`Shape` (through :func:`.._assemble.assemble`):
+        from MuJoCo data whose kinematics and tendons are current, the wire tensions, the
+        commanded pulls (NaN = not held), and for a static solve the servo set points and the
+        control modes (its :class:`MultibodyState`)."""
         cat = self.catheter
         xpos, xmat = d.xpos, d.xmat.reshape(-1, 3, 3)
         b = self._sample_body
@@ -640,9 +640,8 @@ class MultibodyModel(Model):
         paths = tuple(d.site_xpos[ids].copy() for ids in self._site_ids)
         lengths = d.ten_length.copy()
         tau = np.array(tensions, dtype=np.float64)
-        actual = self._L0 - lengths + self._c * tau
         held = np.isfinite(pulls)
-        displacements = np.where(held, np.nan_to_num(pulls), actual)
+        displacements = wire_displacements(held, np.nan_to_num(pulls), self._L0 - lengths, self._c * tau)
         slack = held & (tau <= 0.0)
         theta, beta = section_bends(cat, self._s, rotations)
         curv = np.zeros((len(self._s), 3))
@@ -653,7 +652,7 @@ class MultibodyModel(Model):
             j = self._sample_joint[has]
             rel = np.einsum("nji,njk->nik", xmat[self._joint_parent[j]], xmat[self._joint_child[j]])
             curv[has] = Rotation.from_matrix(rel).as_rotvec() / self.layout.link_length[j, None]
-        return Shape(
+        return assemble(
             model=self.name,
             catheter=cat,
             s=self._s.copy(),
@@ -670,7 +669,7 @@ class MultibodyModel(Model):
             bending_directions=beta,
             curvatures=curv,
             info=info,
-            state={"qpos": d.qpos.copy()},
+            state=MultibodyState(qpos=d.qpos.copy(), tensions=tau.copy(), ctrl=ctrl, mode=mode),
         )
 
     # --- the paper's procedure --------------------------------------------------------------
