@@ -10,7 +10,7 @@ import pytest
 MODULES = [
     "activecath.units",
     "activecath.geometry",
-    "activecath.models.base",
+    "activecath.models.actuation",
     "activecath.models.constant_curvature",
     "activecath.ik",
 ]

@@ -199,7 +199,7 @@ def test_tip_is_a20_and_wire_lengths_are_a30(liu2020):
     T = Trans(O') Rot (A.23), holes r d_i' (A.12 corrected), lengths (A.30)."""
     m = model(liu2020, equivalent_bar="whole", moment="exact")
     shape = m.solve(ac.Actuation(tensions=[2.0, 1.5, 0.0]))
-    bar = shape.state[0]
+    bar = shape.state.bars[0]
     O, R = bar.tip()
     np.testing.assert_allclose(shape.tip_position, O, atol=1e-15)
     np.testing.assert_allclose(shape.tip_rotation, R, atol=1e-14)
@@ -226,7 +226,7 @@ def test_curvature_is_the_first_integral(liu2020):
     m = model(liu2020, equivalent_bar="whole")
     P = 3.0
     shape = m.solve(ac.Actuation(tensions=[P, 0.0, 0.0]))
-    bar = shape.state[0]
+    bar = shape.state.bars[0]
     EI = liu2020.backbone.bending_stiffness
     _, _, kappa = bar.poses(np.array([0.0, bar.length / 2, bar.length]))
     np.testing.assert_allclose(kappa * EI, [P * bar.moment_arm, P * (bar.delta_y + bar.moment_arm),
@@ -461,7 +461,7 @@ def test_whole_reading_multi_section_round_trip(two_section):
     assert sol.success, sol.reason
     np.testing.assert_allclose(sol.shape.bending_angles, [10 * DEG, 10 * DEG], atol=1e-12)
     # Section 2 starts where section 1's bar ends: its start frame is section 1's tip frame.
-    bar0 = sol.shape.state[0]
+    bar0 = sol.shape.state.bars[0]
     O, R = bar0.tip()
     i = int(np.searchsorted(sol.shape.s, two_section.section_ends[0] - 1e-13))
     np.testing.assert_allclose(sol.shape.positions[i], O, atol=1e-14)
@@ -495,7 +495,7 @@ def test_bar_satisfies_a4_with_its_boundary_conditions(liu2020, reading):
     middle must have theta = 0, (x, y) = (delta_x, delta_y) (A.18-19), the far end theta = -theta0/2,
     y = 0, x = 2 delta_x."""
     bar = model(liu2020, equivalent_bar=reading, moment="exact").solve(
-        ac.Actuation(tensions=[4.0, 2.0, 0.0])).state[0]
+        ac.Actuation(tensions=[4.0, 2.0, 0.0])).state.bars[0]
     k, L = bar.k, bar.length
 
     def rhs(s, z):

@@ -126,7 +126,7 @@ class Chain:
     @staticmethod
     def coordinates(model, shape):
         """The same coordinates read from the solved MuJoCo state (quaternion -> rotation vector)."""
-        m, qpos = model.mj_model, shape.state["qpos"]
+        m, qpos = model.mj_model, shape.state.qpos
         out = []
         for b in range(1, model.layout.body_count):
             if model.options.joint == "ball":
@@ -753,7 +753,7 @@ def test_mujoco_warnings_stay_silent_and_a_bad_warm_start_retries_cold(liu2020, 
     model = ac.get_model("multibody", liu2020, obstacles=(wall,), links_per_gap=1)
     act = ac.Actuation(tensions=[5.0, 0.0, 0.0])
     good = model.solve(act)
-    state = dict(good.state, qpos=np.full_like(good.state["qpos"], 1e12))
+    state = dataclasses.replace(good.state, qpos=np.full_like(good.state.qpos, 1e12))
     shape = model.solve(act, initial_guess=dataclasses.replace(good, state=state))
     assert shape.info.converged and "retried" in shape.info.extra["warm_start"]
     np.testing.assert_allclose(shape.positions, good.positions, atol=1e-9)
