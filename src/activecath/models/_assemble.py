@@ -35,8 +35,8 @@ from ..routing import poses_at, wire_face_arc_lengths
 from ._gate import discrete_turning
 from .shape import Shape
 
-__all__ = ["RULES", "assemble", "curvatures_from_frames", "default", "max_bending_strain", "section_bends",
-           "wire_displacements"]
+__all__ = ["RULES", "assemble", "bends_between", "curvatures_from_frames", "default", "max_bending_strain",
+           "section_bends", "wire_displacements"]
 
 
 def assemble(**fields: Any) -> Shape:
@@ -75,8 +75,16 @@ def section_bends(
     if np.any(np.abs(s[idx_end] - ends) > 1e-9):
         raise ValueError("shape samples must include every section end")
     idx_start = np.concatenate([[0], idx_end[:-1]])
-    rel = np.einsum("nji,njk->nik", rotations[idx_start], rotations[idx_end])
-    return bend_from_rotation(rel)
+    return bends_between(rotations[idx_start], rotations[idx_end])
+
+
+def bends_between(start: NDArray[np.float64], end: NDArray[np.float64]
+                  ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Bending angle and direction (rad) of frames ``end`` relative to frames ``start``, each
+    (..., 3, 3): the rotation ``start^T end`` (:func:`activecath.geometry.bend_from_rotation`),
+    the direction measured in the start frame. A section's bend is that of its end frame from
+    its start frame (a batch passes (B, n_sections, 3, 3))."""
+    return bend_from_rotation(np.einsum("...ji,...jk->...ik", start, end))
 
 
 def max_bending_strain(curvatures: NDArray[np.float64], outer_radius: float) -> float:

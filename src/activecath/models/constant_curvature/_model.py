@@ -18,7 +18,7 @@ from numpy.typing import ArrayLike, NDArray
 from ...design import Catheter
 from ...geometry import bend_vector
 from ...units import MM
-from .._assemble import assemble
+from .._assemble import assemble, wire_displacements
 from ..base import (
     DISPLACEMENT,
     TENSION,
@@ -599,7 +599,7 @@ class ConstantCurvatureModel(Model):
         tau, res = nnls(J.T, rhs)
         scale = max(np.linalg.norm(rhs), 1e-30)
         delta = self.wire_shortening(b[None])[0]
-        displacements = delta + lay.compliance * tau
+        displacements = wire_displacements(False, np.nan, delta, lay.compliance * tau)  # none held
         check = self.solve(Actuation(tensions=tau), on_failure="flag")
         reached = check.info.extra["bend_vectors"]
         err = float(np.max(np.abs(reached - b.reshape(-1, 2)), initial=0.0))

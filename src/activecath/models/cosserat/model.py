@@ -97,7 +97,7 @@ from numpy.typing import NDArray
 from ...design import Catheter
 from .. import _rod_kernels as RK
 from .. import _strategy as S
-from .._assemble import assemble, wire_displacements
+from .._assemble import assemble, bends_between, wire_displacements
 from ..base import (
     DISPLACEMENT,
     TENSION,
@@ -528,8 +528,8 @@ class CosseratModel(Model):
         def strains(shape: Shape):
             n_b, m_b, _, curv = RK.backbone_strains(states, plan.sample_tendons, kse, kbt, lay.offsets, tau_sorted)
             curv[plan.sample_rigid] = 0.0
-            shape._lazy["internal_forces"] = n_b
-            shape._lazy["internal_moments"] = m_b
+            shape._keep("internal_forces", n_b)
+            shape._keep("internal_moments", m_b)
             return curv
 
         def forces(name):
@@ -679,9 +679,7 @@ class CosseratModel(Model):
         redo |= self._batch_needs_full_gate(strain, T, tip_p)
         # per-section bends from the frames at the section ends (base frame = identity)
         prev = np.concatenate([np.broadcast_to(np.eye(3), (B, 1, 3, 3)), sec_R[:, :-1]], axis=1)
-        from ...geometry import bend_from_rotation
-
-        theta, beta = bend_from_rotation(np.einsum("bkji,bkjl->bkil", prev, sec_R))
+        theta, beta = bends_between(prev, sec_R)
         shortening = self._straight[None, :] - lengths
         out = dict(
             tip_positions=tip_p, tip_rotations=tip_R, bending_angles=theta, bending_directions=beta,

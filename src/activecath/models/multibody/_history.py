@@ -15,6 +15,7 @@ import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
+from .._assemble import wire_displacements
 from ..base import DISPLACEMENT, Actuation, ConvergenceError, ModelInputError, Shape, SolverInfo, WireControl
 
 if TYPE_CHECKING:
@@ -172,7 +173,7 @@ def run_pull_history(
         rec_cmd[k] = d.ctrl[wire]
         rec_tau[k] = tau
         rec_len[k] = d.ten_length
-        rec_disp[k] = model._L0 - d.ten_length + model._c * tau
+        rec_disp[k] = wire_displacements(False, np.nan, model._L0 - d.ten_length, model._c * tau)  # none held
         rec_theta[k] = theta
         rec_oob[k] = oob
 
