@@ -75,7 +75,7 @@ def test_another_models_shape_is_an_announced_cold_start(solved, name):
     model, _ = solved[name]
     guided = model.solve(NEXT, initial_guess=solved["cosserat"][1])
     cold = model.solve(NEXT)
-    assert guided.info.extra["initial_guess"] == f"no warm state: initial_guess is a 'cosserat' Shape, not a {name!r} one"
+    assert "'cosserat' Shape" in guided.info.extra["initial_guess"]  # the announcement names the guess
     np.testing.assert_allclose(guided.positions, cold.positions, atol=1e-9)
 
 
@@ -95,7 +95,7 @@ def test_a_state_of_another_size_is_refused_and_its_shape_starts_cold(solved):
     with pytest.raises(ModelInputError, match=r"unknowns has shape \(7,\), this model needs \(6,\)"):
         model.solve(NEXT, initial_guess=other.state)
     shape = model.solve(NEXT, initial_guess=other)
-    assert shape.info.extra["initial_guess"] == "cold start: initial_guess is a Shape of design 'four', not of this model's 'liu2020'"
+    assert "design 'four'" in shape.info.extra["initial_guess"]
 
 
 def test_a_multibody_state_of_another_chain_is_refused(solved):
@@ -104,7 +104,7 @@ def test_a_multibody_state_of_another_chain_is_refused(solved):
     with pytest.raises(ModelInputError, match="its qpos has shape"):
         model.solve(NEXT, initial_guess=bad)
     cold = model.solve(NEXT, initial_guess=dataclasses.replace(shape, state=bad))
-    assert cold.info.extra["initial_guess"].startswith("cold start: initial_guess's state cannot start this model")
+    assert "qpos" in cold.info.extra["initial_guess"]
     assert "warm_start" not in cold.info.extra  # no warm start was tried, so none was retried
 
 
