@@ -37,6 +37,7 @@ times softer and 50 times wider.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from typing import Literal
 
 import mujoco
@@ -47,7 +48,7 @@ from ..base import ModelInputError
 from ._layout import ChainLayout
 from ._obstacles import DRIVEN_WALL_MASS, LumenObstacle, Obstacle, PlaneObstacle, TubeObstacle
 
-__all__ = ["XML_DEPTH_LIMIT", "chain_spec", "mjcf_text"]
+__all__ = ["XML_DEPTH_LIMIT", "MjcfExport", "MjcfReloadWarning", "chain_spec", "mjcf_text"]
 
 #: Element nesting at which MuJoCo's XML parser (tinyxml2) gives up, measured with MuJoCo 4.1: a
 #: chain of 496 nested bodies (499 levels with <mujoco>, <worldbody> and the innermost body's
@@ -356,3 +357,24 @@ def mjcf_text(spec: mujoco.MjSpec, body_count: int, links_per_gap: int) -> tuple
         return xml, ("MuJoCo's own XML parser could not read this file back; build the model in Python "
                      "(activecath.get_model('multibody', ...)) instead",)
     return xml, ()
+
+
+# --- export -------------------------------------------------------------------------------------
+class MjcfReloadWarning(UserWarning):
+    """The exported MJCF is valid but MuJoCo's own XML parser could not load it back."""
+
+
+@dataclass(frozen=True, slots=True)
+class MjcfExport:
+    """An exported MJCF document and what to know about it.
+
+    Attributes
+    ----------
+    xml : str
+        A complete ``<mujoco>`` document in SI units.
+    warnings : tuple of str
+        E.g. that MuJoCo's XML parser cannot reload the file (a chain nested too deep).
+    """
+
+    xml: str
+    warnings: tuple[str, ...] = ()
