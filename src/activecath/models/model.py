@@ -29,7 +29,6 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..design import Catheter
 from . import _gate
-from ._compile_clock import compile_seconds
 from ._derivatives import finite_difference_compliance, finite_difference_jacobian
 from ._parallel import in_parallel
 from .actuation import Actuation, BendTarget, WireControl
@@ -150,6 +149,8 @@ class Model(ABC):
         if on_failure not in ("raise", "flag"):
             raise ModelInputError(f"model {self.name!r}: on_failure must be 'raise' or 'flag', got {on_failure!r}")
         guess = self.resolve_guess(initial_guess)
+        from ._compile_clock import compile_seconds  # here: it loads numba (2 s), which a model may not need
+
         compiled = compile_seconds()
         start = time.perf_counter()
         try:
