@@ -6,14 +6,8 @@ The paper's Fig. 2 split: actuator space (wire displacements or tensions) -> con
 :class:`Actuation` on the same :class:`~activecath.design.Catheter` and returns the same
 :class:`Shape`, so a user and the comparison study can swap them by name.
 
-Per-wire control
-----------------
-Each wire is either displacement-controlled (a finite entry in ``Actuation.displacements``),
-tension-controlled (a finite entry in ``Actuation.tensions``) or free (NaN or absent in both:
-the puller lets the wire out, its tension is zero). A displacement is the pull at the puller,
-positive when the wire is drawn out of the catheter, and includes the wire's own stretch.
-A wire cannot push: a displacement-controlled wire whose pull would need compression goes
-slack (zero tension) and ``Shape.wire_slack`` says so.
+How each wire is driven (pull, tension, free) is :mod:`.actuation`'s; what a solve leaves for
+the next, and how ``initial_guess`` is resolved, :mod:`.state`'s.
 """
 
 from __future__ import annotations
