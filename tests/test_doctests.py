@@ -10,7 +10,7 @@ import pytest
 MODULES = [
     "activecath.design.units",
     "activecath.design.geometry",
-    "activecath.models.base",
+    "activecath.models.actuation",
     "activecath.models.constant_curvature",
     "activecath.kinematics.ik",
 ]

@@ -7,7 +7,8 @@ a failure of ours, reported as an internal error).
 Start-up cost
 -------------
 Only what a command needs is imported, when it runs: this module imports the standard library
-and the argument helpers (:mod:`.args`, :mod:`.solve`: no numpy) at import time, ``solve --json`` loads numpy, the design file reader and one model, and
+and the argument helpers (:mod:`.args`, :mod:`.solve`: no numpy) at import time,
+``solve --json`` loads numpy, the design file reader and one model, and
 only ``compare`` loads matplotlib, ``inverse`` scipy.optimize, ``export-mjcf`` MuJoCo.
 
 Adding a command from another module (the registry)

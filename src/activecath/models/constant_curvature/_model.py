@@ -18,6 +18,7 @@ from numpy.typing import ArrayLike, NDArray
 from ...design.catheter import Catheter
 from ...design.geometry import bend_vector
 from ...design.units import MM
+from .._assemble import assemble, wire_displacements
 from ..base import (
     DISPLACEMENT,
     TENSION,
@@ -33,6 +34,7 @@ from ..base import (
     SolverInfo,
     WireControl,
 )
+from ..model import Guess
 from . import _kernels as K
 from ._layout import Layout, build_layout
 from ._rows import RowsOut, Tables, solve_rows
@@ -251,7 +253,7 @@ class ConstantCurvatureModel(Model):
         i, k = np.unravel_index(int(np.argmin(margin)), margin.shape)
         return int(i), int(k)
 
-    def _solve(self, actuation: Actuation, control: WireControl, initial_guess: Shape | None) -> Shape:
+    def _solve(self, actuation: Actuation, control: WireControl, guess: Guess) -> Shape:
         D = np.where(control.displaced, control.value, np.nan)[None]
         T = np.where(control.tensioned, control.value, np.nan)[None]
         return self._shape(self._solve_rows(D, T), 0)
@@ -275,7 +277,7 @@ class ConstantCurvatureModel(Model):
         paths = tuple(positions[f] + rotations[f] @ self._offsets3[i] for i, f in enumerate(lay.wire_faces))
         D = np.abs(rows.displacements[r][~np.isnan(rows.displacements[r])])
         delta = self._lay.inside - rows.wire_lengths[r]
-        return Shape(
+        return assemble(
             model=self.name,
             catheter=self.catheter,
             s=lay.s.copy(),
@@ -598,7 +600,7 @@ class ConstantCurvatureModel(Model):
         tau, res = nnls(J.T, rhs)
         scale = max(np.linalg.norm(rhs), 1e-30)
         delta = self.wire_shortening(b[None])[0]
-        displacements = delta + lay.compliance * tau
+        displacements = wire_displacements(False, np.nan, delta, lay.compliance * tau)  # none held
         check = self.solve(Actuation(tensions=tau), on_failure="flag")
         reached = check.info.extra["bend_vectors"]
         err = float(np.max(np.abs(reached - b.reshape(-1, 2)), initial=0.0))
