@@ -143,7 +143,7 @@ class Model(ABC):
         if on_failure not in ("raise", "flag"):
             raise ModelInputError(f"model {self.name!r}: on_failure must be 'raise' or 'flag', got {on_failure!r}")
         guess = self.resolve_guess(initial_guess)
-        from ._compile_clock import compile_seconds  # here: it loads numba (2 s), which a model may not need
+        from .compile_clock import compile_seconds  # here: it loads numba (2 s), which a model may not need
 
         compiled = compile_seconds()
         start = time.perf_counter()
