@@ -18,6 +18,7 @@ from scipy.spatial.transform import Rotation
 import activecath as ac
 from activecath.design.catheter import Tracker, replace
 from activecath.studies.calibration import Recording, RecordingError, load_recording, recording_to_csv, replay
+from activecath.studies.calibration.fit import summary as fit_summary
 from activecath.studies.calibration.pipeline import calibrate, half_loop_floor, write_calibration
 
 DESIGN = Path(__file__).parents[1] / "data" / "one_section_friction.toml"
@@ -69,7 +70,7 @@ def calibration(recording):
 
 @pytest.mark.slow
 def test_recovers_known_parameters(calibration):
-    got = {k: v["value"] for k, v in ac.calibration.fit.summary(calibration.fit).items()}
+    got = {k: v["value"] for k, v in fit_summary(calibration.fit).items()}
     for k, z in enumerate(TRUE["zero_offset_mm"]):
         assert got[f"zero_offset_{k + 1}_mm"] == pytest.approx(z, abs=0.02)
     assert got["series_compliance_section_1_mm_per_n"] == pytest.approx(3.0, rel=0.05)

@@ -11,6 +11,7 @@ from scipy.optimize import brentq
 from scipy.special import ellipe, ellipeinc, ellipk, ellipkinc
 
 import activecath as ac
+from activecath.design.catheter import replace
 from activecath.models import _rod_kernels as K
 from activecath.models.cosserat import CosseratModel
 
@@ -347,8 +348,8 @@ def test_warm_start_from_another_models_shape(liu2020):
 def test_unguided_wires_are_refused_when_actuated(liu2020):
     # This model routes every wire along the backbone; an unguided wire is a straight chord.
     wires = list(liu2020.wires)
-    wires[0] = ac.design.replace(wires[0], guided=False)
-    cat = ac.design.replace(liu2020, wires=tuple(wires))
+    wires[0] = replace(wires[0], guided=False)
+    cat = replace(liu2020, wires=tuple(wires))
     model = ac.get_model("cosserat", cat)
     with pytest.raises(ac.ModelInputError, match=r"wires\[1\]\.guided"):
         model.solve(ac.Actuation(tensions=[1.0, 0.0, 0.0]))

@@ -26,6 +26,8 @@ from scipy.spatial.transform import Rotation
 
 import activecath as ac
 from activecath.design.catheter import Backbone, Catheter, Material, Section, Wire
+from activecath.design.fileio import write_text_atomic
+from activecath.design.geometry import rotations_orthonormal_error
 from activecath.design.routing import polyline_length, wire_face_arc_lengths
 from activecath.design.units import DEG, GPA, MM
 from activecath.models import _gate
@@ -340,7 +342,7 @@ def test_shape_contract(model, liu2020):
     for s in np.concatenate([[0.0], liu2020.disk_spans.ravel(), liu2020.section_ends]):
         assert np.min(np.abs(shape.s - s)) < 1e-12
     assert np.all(np.diff(shape.s) > 0)
-    assert ac.geometry.rotations_orthonormal_error(shape.rotations) < 1e-12
+    assert rotations_orthonormal_error(shape.rotations) < 1e-12
     # Rigid links: consecutive samples are one arc-length step apart (inextensible backbone).
     assert np.allclose(np.linalg.norm(np.diff(shape.positions, axis=0), axis=1), np.diff(shape.s), atol=1e-12)
     assert shape.disk_positions.shape == (len(liu2020.disk_centers), 3)
@@ -509,7 +511,7 @@ def test_tube_wall_contains_the_bend(liu2020, friction):
 def test_export_loads_back_in_mujoco(liu2020, tmp_path):
     xml = mjcf_from_catheter(liu2020, links_per_gap=2)
     path = tmp_path / "liu2020.xml"
-    ac.fileio.write_text_atomic(path, xml)
+    write_text_atomic(path, xml)
     m = mujoco.MjModel.from_xml_path(str(path))
     assert (m.njnt, m.ntendon, m.nu) == (2 * 2 * 4, 3, 3)  # a torsion hinge and a ball per joint
     d = mujoco.MjData(m)

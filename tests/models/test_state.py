@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 import activecath as ac
+from activecath.design.catheter import replace
 from activecath.models import ModelInputError, ModelState
 from activecath.models.model import Guess
 
@@ -89,7 +90,7 @@ def test_cosserat_seeds_from_another_models_shape_and_says_it_has_no_warm_state(
 def test_a_state_of_another_size_is_refused_and_its_shape_starts_cold(solved):
     # a cosserat state of a 4-wire design cannot start a 3-wire one
     cat = ac.load_design("liu2020")
-    four = ac.design.replace(cat, name="four", wires=cat.wires + (dataclasses.replace(cat.wires[0], angle=np.pi),))
+    four = replace(cat, name="four", wires=cat.wires + (dataclasses.replace(cat.wires[0], angle=np.pi),))
     other = ac.get_model("cosserat", four).solve(ac.Actuation(tensions=[1.0, 0.0, 0.0, 0.0]))
     model, _ = solved["cosserat"]
     with pytest.raises(ModelInputError, match=r"unknowns has shape \(7,\), this model needs \(6,\)"):

@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 
 import activecath as ac
+from activecath.design.catheter import replace
 
 DESIGN = Path(__file__).parents[1] / "data" / "three_segment_nine_wires.toml"
 
@@ -60,7 +61,7 @@ def test_replayed_pull_commands_warm_never_worse_than_cold(name, count):
 def test_disk_inextensible_single_wire_pulls_all_converge():
     # 45 single-wire pulls on the paper's catheter with inextensible wires (the case)
     cat = ac.load_design("liu2020")
-    cat = ac.design.replace(cat, wires=tuple(ac.design.replace(w, youngs_modulus=None) for w in cat.wires))
+    cat = replace(cat, wires=tuple(replace(w, youngs_modulus=None) for w in cat.wires))
     model = ac.get_model("disk", cat)
     failed = []
     for wire in range(3):
