@@ -47,6 +47,7 @@ __all__ = [
     "Problem",
     "WarmState",
     "active_set",
+    "complementarity",
     "continuation",
     "newton",
     "predict",
@@ -111,6 +112,13 @@ class Problem(ABC):
     level: int = 0
     max_level: int = 0
     free_jacobian: bool = False
+    #: Newton iterations per solve of one taut set
+    max_iterations: int = 30
+    #: how the slack wires are decided: ``"active_set"`` (:func:`active_set`'s taut/slack
+    #: rounds) or ``"complementarity"`` (:func:`complementarity`: one semismooth Newton on
+    #: every held wire at once, for problems whose active set can cycle, e.g. antagonistic
+    #: wires pulled together)
+    slack_rule: str = "active_set"
 
     @abstractmethod
     def cold_guess(self, scale: float) -> NDArray[np.float64]:
@@ -148,6 +156,23 @@ class Problem(ABC):
 
     def tip_pose(self, aux: Any) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Tip position (3,) and rotation (3, 3) of an evaluation (for error control)."""
+        raise NotImplementedError
+
+    def begin(self, g: NDArray[np.float64]) -> None:
+        """A Newton solve starts from the guess ``g`` (problems that keep per-solve data reset it)."""
+
+    def accept(self, aux: Any) -> None:
+        """An evaluation became Newton's current iterate."""
+
+    def set_tensions(self, g: NDArray[np.float64], wires: NDArray[np.bool_],
+                     values: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The guess ``g`` with the tensions of ``wires`` set to ``values`` (default: unchanged)."""
+        return g
+
+    def tension_slots(self, taut: NDArray[np.bool_]) -> NDArray[np.int64]:
+        """Indices in the Newton unknowns (and residual rows) of the taut held wires' tensions,
+        in wire order. That row's residual must be ``pull_scale * (achieved - commanded pull)``
+        (>= 0 for a slack wire: excess length). Needed by ``slack_rule = "complementarity"``."""
         raise NotImplementedError
 
     def retension_guess(self, miss: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -238,22 +263,15 @@ class Outcome:
 
 def _solve_set(problem: Problem, g, taut, scale, J0, near, budget) -> tuple[NewtonResult, NDArray[np.float64]]:
     x0 = problem.pack(g, taut)
-    begin = getattr(problem, "begin", None)
-    if begin is not None:
-        begin(g)
+    problem.begin(g)
     result = newton(
         lambda x, want: problem.evaluate(x, g, taut, scale, want), x0,
-        tolerance=problem.tolerance, max_iterations=_max_iterations(problem), J0=J0, near=near,
+        tolerance=problem.tolerance, max_iterations=problem.max_iterations, J0=J0, near=near,
         budget=budget, cost=lambda want: problem.cost(want, len(x0)),
-        on_accept=getattr(problem, "accept", None),
-        free_jacobian=bool(getattr(problem, "free_jacobian", False)),
+        on_accept=problem.accept, free_jacobian=problem.free_jacobian,
     )
     g_out = problem.unpack(result.x, taut, g, result.aux) if result.aux is not None else g
     return result, g_out
-
-
-def _max_iterations(problem: Problem) -> int:
-    return int(getattr(problem, "max_iterations", 30))
 
 
 def active_set(problem: Problem, g, taut, *, scale: float = 1.0, J0=None, near: bool = False,
@@ -266,6 +284,8 @@ def active_set(problem: Problem, g, taut, *, scale: float = 1.0, J0=None, near: 
     linear-beam tension for the missing pull. A set seen before means it cycles (several
     equilibria): reported as a failure, for :func:`continuation` to follow the loading path.
     """
+    if problem.slack_rule == "complementarity":
+        return complementarity(problem, g, scale=scale, J0=J0, near=near, budget=budget)
     held = problem.held
     taut = np.array(taut, dtype=bool) & held
     seen: set[bytes] = set()
@@ -323,8 +343,111 @@ def active_set(problem: Problem, g, taut, *, scale: float = 1.0, J0=None, near: 
 
 
 def _with_tensions(problem: Problem, g, wires, values):
-    setter = getattr(problem, "set_tensions", None)
-    return g if setter is None else setter(g, wires, values)
+    return problem.set_tensions(g, wires, values)
+
+
+def _fischer_burmeister(a: NDArray[np.float64], b: NDArray[np.float64]):
+    """phi(a, b) = a + b - sqrt(a^2 + b^2) and its partial derivatives (Fischer 1992, eq. 2.1):
+    phi = 0 exactly when a >= 0, b >= 0 and a b = 0 (the slack-wire complementarity)."""
+    root = np.hypot(a, b) + 1e-300
+    return a + b - root, 1.0 - a / root, 1.0 - b / root
+
+
+def complementarity(problem: Problem, g, *, scale: float = 1.0, J0=None, near: bool = False,
+                    budget: Budget | None = None) -> Outcome:
+    """Every held wire taut or slack at once: semismooth Newton on the Fischer–Burmeister
+    reformulation of the complementarity of each held wire,
+
+    ``tau_i >= 0``, ``r_i >= 0`` (excess length, in residual units), ``tau_i r_i = 0``
+    -> ``phi(tau_i, r_i) = tau_i + r_i - sqrt(tau_i^2 + r_i^2) = 0``
+
+    (Fischer 1992, eq. 2.1; De Luca, Facchinei and Kanzow 1996), the other unknowns keeping
+    the problem's own residual rows. No set of taut wires is guessed, so nothing can cycle
+    between sets (antagonistic wires pulled together).
+
+    The iteration is a projected Newton method: the step solves ``J_phi dx = -phi`` in the
+    least-squares sense (where two wires pull against each other the system is near singular
+    and the minimum-norm step is the useful one); the trial point ``P(x + alpha dx)`` is projected
+    onto ``tau >= 0`` (a wire cannot push, and the roots are unchanged since ``phi = 0`` forces
+    ``tau >= 0``), so the model never sees a negative tension; ``alpha`` halves until the
+    Armijo condition ``|phi_new|^2 <= (1 - 1e-4 alpha) |phi|^2`` holds. The Jacobian is the
+    problem's exact one at every iterate (asked for with the full step, which is the one
+    taken near the solution). At the solution a tension within ``tolerance`` of zero is a
+    slack wire, exactly zero. ``J0`` and ``near`` are not used (no Broyden update here).
+    """
+    held = problem.held
+    taut = held.copy()
+    slots = problem.tension_slots(taut)
+    n_eval = n_jac = 0
+
+    def evaluate(x, want):
+        nonlocal n_eval, n_jac
+        if budget is not None:
+            budget.charge(problem.cost(want, len(x)))
+        n_eval += 1
+        n_jac += bool(want)
+        r, J, aux = problem.evaluate(x, g, taut, scale, want)
+        phi = np.array(r, dtype=np.float64)
+        fb, da, db = _fischer_burmeister(x[slots], phi[slots])
+        phi[slots] = fb
+        if J is not None:
+            J = np.array(J, dtype=np.float64)
+            J[slots] *= db[:, None]
+            J[slots, slots] += da
+        return phi, J, aux
+
+    x = problem.pack(g, taut)
+    x[slots] = np.maximum(x[slots], 0.0)
+    problem.begin(g)
+    phi, J, aux = evaluate(x, True)
+    problem.accept(aux)
+    iterations = 0
+    ok = False
+    why = ""
+    while True:
+        norm = float(np.max(np.abs(phi), initial=0.0))
+        if not math.isfinite(norm):
+            why = "the residual became non-finite (the iteration diverged)"
+            break
+        if norm <= problem.tolerance:
+            ok = True
+            break
+        if iterations == problem.max_iterations:
+            why = f"no convergence in {problem.max_iterations} Newton iterations"
+            break
+        if J is None:
+            why = "the Jacobian could not be evaluated"
+            break
+        iterations += 1
+        step = np.linalg.lstsq(J, -phi, rcond=None)[0]
+        merit = float(phi @ phi)
+        alpha, accepted = 1.0, False
+        while alpha > 1e-10:
+            xn = x + alpha * step
+            xn[slots] = np.maximum(xn[slots], 0.0)
+            phin, Jn, auxn = evaluate(xn, alpha == 1.0)
+            mn = float(phin @ phin)
+            if mn <= (1.0 - 1e-4 * alpha) * merit or mn < 1e-40:  # NaN compares False: halve
+                accepted = True
+                break
+            alpha *= 0.5
+        if not accepted:
+            why = "the line search failed (the pulls cannot be met)"
+            break
+        x, phi, aux = xn, phin, auxn
+        problem.accept(aux)
+        J = Jn if Jn is not None else evaluate(x, True)[1]
+    residual = float(np.max(np.abs(phi), initial=0.0))
+    if ok:
+        zero = x[slots] <= problem.tolerance  # slack: a round-off tension is exactly 0
+        if np.any(zero & (x[slots] != 0.0)):
+            x = x.copy()
+            x[slots] = np.where(zero, 0.0, x[slots])
+            _, _, aux = evaluate(x, False)
+    g_out = problem.unpack(x, taut, g, aux) if aux is not None else g
+    out_taut = held & (problem.tensions(g_out, taut, scale) > 0.0)
+    return Outcome(ok, "converged" if ok else why, problem, g_out, out_taut, x, aux,
+                   _NO_J if J is None else J, residual, iterations, n_eval, 0, 1, jacobians=n_jac)
 
 
 def continuation(problem: Problem, *, budget: Budget | None = None, max_steps: int = 64,

@@ -26,6 +26,7 @@ from ..base import (
     SolverInfo,
     WireControl,
 )
+from .._strategy import Budget, run
 from ._elastica import (
     _EPS,
     EquivalentBar,
@@ -35,9 +36,10 @@ from ._elastica import (
     _paper_factor,
     _polar_distance,
     _Unbracketable,
-    bend_from_load,
     load_from_bend,
 )
+from ._mechanics import Mechanics, Section
+from ._problem import PullProblem
 
 __all__ = ["LargeDeflectionModel", "LargeDeflectionOptions"]
 
@@ -93,18 +95,6 @@ class LargeDeflectionOptions:
             raise ValueError(f"length_tolerance must be in (0, 1e-3), got {self.length_tolerance!r}")
         if not (isinstance(self.max_iterations, int) and self.max_iterations >= 1):
             raise ValueError(f"max_iterations must be an integer >= 1, got {self.max_iterations!r}")
-
-
-@dataclass(frozen=True, slots=True)
-class _Section:
-    """Static data of one section: its bar length, unit count, wires through it."""
-
-    bar_length: float
-    units: int
-    wires: NDArray[np.int64]  # wires passing through (or ending in) the section
-    own: NDArray[np.int64]  # wires ending in the section
-    angles: NDArray[np.float64]  # of ``wires``
-    radii: NDArray[np.float64]
 
 
 @dataclass(frozen=True, slots=True)
@@ -190,63 +180,13 @@ class LargeDeflectionModel(Model):
                             f"wire angle; sections[{k + 1}] has wires at the same angle with "
                             "different routing_radius (use moment='exact')"
                         )
-            sections.append(_Section(bar_length, units, through,
+            sections.append(Section(bar_length, units, through,
                                      np.flatnonzero(cat.wire_sections == k), angles, radii))
         self._sections = tuple(sections)
+        self._mech = Mechanics(self._sections, self._EI, opts.moment, opts.scan_points, cat.wire_count)
         self._compliance = cat.wire_compliances
         self._spans = self._layout_spans()
         self._s = self._sample_points()
-
-    # --- mechanics of one section ---------------------------------------------------------
-    def _bar(self, k: int, tensions: NDArray[np.float64]) -> EquivalentBar:
-        """Forward: the bar of section ``k`` under the tensions of the wires through it."""
-        sec = self._sections[k]
-        t = tensions[sec.wires]
-        P = float(np.sum(t))
-        if P <= 0.0:
-            return EquivalentBar(length=sec.bar_length)
-        X = np.array([np.sum(t * sec.radii * np.cos(sec.angles)), np.sum(t * sec.radii * np.sin(sec.angles))])
-        rho = float(np.hypot(*X)) / P
-        kk = math.sqrt(P / self._EI)
-        if rho <= 1e-14 * float(np.max(sec.radii)):
-            # Pure compression: straight, unless beyond the Euler load of the bar.
-            if kk * sec.bar_length >= math.pi:
-                raise _Unbracketable(
-                    f"sections[{k + 1}]: the wire resultant has no moment arm and P = {P:.4g} N "
-                    f"exceeds the Euler load pi^2 EI / L^2 = "
-                    f"{math.pi**2 * self._EI / sec.bar_length**2:.4g} N: the straight state is unstable"
-                )
-            return EquivalentBar(length=sec.bar_length, load=P, k=kk)
-        beta = float(math.atan2(X[1], X[0]))
-        if self.options.moment == "exact":
-            def arm(th):
-                return rho * np.cos(th / 2.0)
-        else:
-            factor = _paper_factor(beta, sec.angles, sec.radii)
-
-            def arm(th):
-                return rho * factor(th)
-        try:
-            theta, its = bend_from_load(kk, arm, sec.bar_length, scan_points=self.options.scan_points)
-        except _Unbracketable as exc:
-            kmax = _max_load_k(math.pi, sec.bar_length)
-            raise _Unbracketable(
-                f"sections[{k + 1}]: {exc} (P = {P:.4g} N; every bend below 180 deg needs "
-                f"P < {kmax**2 * self._EI:.4g} N per bar)"
-            ) from None
-        return EquivalentBar(length=sec.bar_length, theta=theta, beta=beta, k=kk,
-                             moment_arm=float(arm(np.asarray(theta))), load=P, iterations=its)
-
-    def _forward(self, tensions: NDArray[np.float64]) -> tuple[EquivalentBar, ...]:
-        return tuple(self._bar(k, tensions) for k in range(len(self._sections)))
-
-    def _shortening(self, bars: Sequence[EquivalentBar]) -> NDArray[np.float64]:
-        """Geometric wire shortening L - l_i summed over the bars each wire passes (A.30-A.33)."""
-        out = np.zeros(self.catheter.wire_count)
-        for sec, bar in zip(self._sections, bars, strict=True):
-            l = bar.wire_lengths(sec.angles, sec.radii)
-            out[sec.wires] += sec.units * (sec.bar_length - l)
-        return out
 
     # --- control ------------------------------------------------------------------------------
     def _solve_control(self, control: WireControl, guess: NDArray | None) -> _State:
@@ -254,7 +194,7 @@ class LargeDeflectionModel(Model):
         tensions = np.where(control.tensioned, control.value, 0.0)
         if not np.any(held):
             try:
-                bars = self._forward(tensions)
+                bars = self._mech.forward(tensions)
             except _Unbracketable as exc:
                 return self._failed(tensions, str(exc))
             return _State(bars, tensions, True, "converged", sum(b.iterations for b in bars))
@@ -265,97 +205,29 @@ class LargeDeflectionModel(Model):
         return _State(bars, tensions, False, message + " (straight placeholder shape)", 0)
 
     def _solve_pull(self, control: WireControl, tensions: NDArray, guess: NDArray | None) -> _State:
-        """Pull control: Fischer-Burmeister Newton on the complementarity of each held wire,
-        ``t >= 0``, ``g = shortening + c t - D >= 0``, ``t g = 0`` (slack wires have excess length),
-        with a forward-difference Jacobian of the forward map."""
+        """Pull control through the shared strategy (:class:`._problem.PullProblem`: the
+        complementarity of each held wire, ``t >= 0``, ``g = shortening + c t - D >= 0``,
+        ``t g = 0``, slack wires having excess length), from the guess's tensions, else from
+        zero tension."""
         opts = self.options
-        held = np.flatnonzero(control.displaced)
-        D = control.value[held]
-        c = self._compliance[held]
-        L_total = self.catheter.length
-        # m/N: makes the tension residual a length, comparable with the pull mismatch.
-        scale = self.catheter.wire_radii[held] ** 2 * L_total / self._EI + c
-
-        def pull_gap(x):
-            t = tensions.copy()
-            t[held] = x
-            bars = self._forward(t)
-            return self._shortening(bars)[held] + c * x - D, bars
-
-        def fb(x, g):
-            a = x * scale
-            return a + g - np.sqrt(a * a + g * g)
-
-        x = np.zeros(len(held))
+        held = control.displaced
+        # m/N: a wire's linear-beam pull per tension (makes a pull mismatch a tension)
+        per_tension = self.catheter.wire_radii ** 2 * self.catheter.length / self._EI + self._compliance
+        problem = PullProblem(self._mech, tensions, held, np.where(held, control.value, 0.0), self._compliance,
+                              per_tension, opts.displacement_tolerance, opts.max_iterations)
+        warm = None
         if guess is not None and guess.shape == (self.catheter.wire_count,):
-            x = np.maximum(guess[held], 0.0)
-        try:
-            g, bars = pull_gap(x)
-        except _Unbracketable:
-            x = np.zeros(len(held))
-            g, bars = pull_gap(x)
-        phi = fb(x, g)
-        steps = 0
-        message = "converged"
-        ok = False
-        for _ in range(opts.max_iterations + 1):
-            if np.max(np.abs(phi)) <= opts.displacement_tolerance:
-                ok = True
-                break
-            if steps == opts.max_iterations:
-                message = f"pull control: no convergence in {opts.max_iterations} Newton iterations"
-                break
-            steps += 1
-            J = np.empty((len(held), len(held)))
-            for j in range(len(held)):
-                h = 1e-7 * max(float(x[j]), 1e-2)
-                xp = x.copy()
-                xp[j] += h
-                try:
-                    gp, _ = pull_gap(xp)
-                except _Unbracketable:  # at the load limit: difference backward instead
-                    xp[j] = max(x[j] - h, 0.0)
-                    h = xp[j] - x[j]
-                    if h == 0.0:
-                        raise
-                    gp, _ = pull_gap(xp)
-                J[:, j] = (gp - g) / h
-            a = x * scale
-            norm = np.sqrt(a * a + g * g) + 1e-300
-            da = (1.0 - a / norm) * scale
-            dg = 1.0 - g / norm
-            Jfb = np.diag(da) + dg[:, None] * J
-            step = np.linalg.lstsq(Jfb, -phi, rcond=None)[0]
-            merit = float(phi @ phi)
-            alpha = 1.0
-            accepted = False
-            while alpha > 1e-10:
-                xn = np.maximum(x + alpha * step, 0.0)
-                try:
-                    gn, barsn = pull_gap(xn)
-                except _Unbracketable:
-                    alpha *= 0.5
-                    continue
-                phin = fb(xn, gn)
-                if float(phin @ phin) <= (1.0 - 1e-4 * alpha) * merit or float(phin @ phin) < 1e-40:
-                    accepted = True
-                    break
-                alpha *= 0.5
-            if not accepted:
-                message = "line search failed: the pulls cannot be met (see residual)"
-                break
-            x, g, bars, phi = xn, gn, barsn, phin
-        # A slack wire ends with a round-off tension (~1e-20 N): make it exactly zero.
-        tiny = (x * scale <= opts.displacement_tolerance) & (x > 0.0)
-        if np.any(tiny):
-            x = np.where(tiny, 0.0, x)
-            try:
-                g, bars = pull_gap(x)
-            except _Unbracketable as exc:
-                return self._failed(tensions, str(exc))
-        t = tensions.copy()
-        t[held] = x
-        return _State(bars, t, bool(ok), message, steps)
+            g0 = np.where(held, np.maximum(guess, 0.0), tensions)
+            warm = (g0, held.copy(), None)
+        out = run(problem, warm=warm, budget=Budget(math.inf), continuation_allowed=False,
+                  warm_label="from the initial guess")
+        ev = out.aux
+        t = problem.tensions(out.g, out.taut, 1.0)
+        message = "converged" if out.ok else f"pull control: {out.reason}"
+        if ev is None or ev.bars is None:
+            why = ev.message if ev is not None else out.reason
+            return self._failed(t if ev is not None else tensions, f"pull control: {why}")
+        return _State(ev.bars, ev.tensions.copy(), bool(out.ok), message, out.iterations)
 
     # --- the Model interface ------------------------------------------------------------------
     def _solve(self, actuation: Actuation, control: WireControl, initial_guess: Shape | None) -> Shape:
@@ -373,7 +245,7 @@ class LargeDeflectionModel(Model):
         positions, rotations, kappa, beta = self._poses(bars, s)
         disk_p, disk_R, _, _ = self._poses(bars, cat.disk_centers)
         curv = np.column_stack([-kappa * np.sin(beta), kappa * np.cos(beta), np.zeros_like(kappa)])
-        shortening = self._shortening(bars)
+        shortening = self._mech.shortening(bars)
         wire_lengths = cat.wire_inside_lengths - shortening
         displacements = shortening + self._compliance * state.tensions
         if control is not None and np.any(control.displaced):
