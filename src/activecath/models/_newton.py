@@ -1,6 +1,6 @@
 """The one damped Newton method of activecath, written once as a reverse-communication kernel.
 
-Every iterative model (``cosserat``, ``disk``) solves its equilibrium as a small nonlinear
+Every iterative model (``cosserat``, ``disk``, ``multibody``) solves its equilibrium as a small nonlinear
 system r(x) = 0 whose residual and Jacobian come from a numba kernel of its own. The Newton
 *logic* — damping, Broyden updates near the solution, when to pay for an exact Jacobian, when
 to give up — is written here once, in the reverse-communication style of MINPACK/ARPACK: the
@@ -60,8 +60,8 @@ F_NORM, F_ALPHA, F_RATIO, F_TOL = range(4)
 FLOAT_SLOTS = 4
 #: the integer slots of ``ist`` and their count
 (I_PHASE, I_ITERATIONS, I_MAX_IT, I_BACKTRACKS, I_EXACT, I_FAST, I_SENS, I_FAILED, I_REUSE,
- I_ACCEPTED, I_EVALUATIONS, I_JACOBIANS, I_FREE) = range(13)
-INT_SLOTS = 13
+ I_ACCEPTED, I_EVALUATIONS, I_JACOBIANS, I_FREE, I_COSTLY) = range(14)
+INT_SLOTS = 14
 
 _MAX_BACKTRACKS = 12
 
@@ -93,13 +93,16 @@ def _step_into(J, r, dx):
 
 
 @njit(cache=True, error_model="numpy")
-def begin(x0, J0, near, tolerance, max_iterations, x, xt, dx, r, J, fs, ist, free=False):
+def begin(x0, J0, near, tolerance, max_iterations, x, xt, dx, r, J, fs, ist, free=False, costly=False):
     """Start a solve at ``x0``; the caller then evaluates ``xt`` (= x0).
 
     ``J0`` (n, n) with ``near``: a neighbouring solve's Jacobian to start from (pass (0, 0)
     for none). ``free``: the problem's Jacobian costs (almost) nothing beyond the residual, so
-    every evaluation brings it (plain Newton, no Broyden). Returns whether that first
-    evaluation needs the Jacobian.
+    every evaluation brings it (plain Newton, no Broyden). ``costly``: the Jacobian costs many
+    residuals (finite differences over many unknowns), so trial points always go without it,
+    carried by Broyden's update from the start, and it is recomputed only when a step
+    disappoints (the rule of the near phase below). Returns whether that first evaluation
+    needs the Jacobian.
     """
     n = x0.shape[0]
     # a workspace not made by new_workspace(n) would be written out of bounds: refuse it
@@ -122,9 +125,10 @@ def begin(x0, J0, near, tolerance, max_iterations, x, xt, dx, r, J, fs, ist, fre
     for k in range(ist.shape[0]):
         ist[k] = 0
     ist[I_MAX_IT] = max_iterations
-    ist[I_FAST] = 1 if near else 0
+    ist[I_FAST] = 1 if (near or costly) else 0
     ist[I_REUSE] = 1 if reuse else 0
     ist[I_FREE] = 1 if free else 0
+    ist[I_COSTLY] = 1 if costly else 0
     ist[I_SENS] = 1 if (free or (max_iterations > 0 and not reuse)) else 0
     return ist[I_SENS] == 1
 
@@ -202,7 +206,7 @@ def feed(rt, Jt, x, xt, dx, r, J, fs, ist):
                         q /= ss
                         for b in range(n):
                             J[a, b] += q * dx[b]
-            ist[I_FAST] = 1 if ratio < 1e-2 else 0
+            ist[I_FAST] = 1 if (ratio < 1e-2 or ist[I_COSTLY] == 1) else 0
             ist[I_EXACT] = 1 if sens else 0
         else:
             if ist[I_REUSE] == 0:

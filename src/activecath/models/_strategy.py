@@ -112,6 +112,9 @@ class Problem(ABC):
     level: int = 0
     max_level: int = 0
     free_jacobian: bool = False
+    #: the Jacobian costs many residuals (forward differences over many unknowns): Newton
+    #: carries it by Broyden's update and recomputes it only when a step disappoints
+    costly_jacobian: bool = False
     #: Newton iterations per solve of one taut set
     max_iterations: int = 30
     #: how the slack wires are decided: ``"active_set"`` (:func:`active_set`'s taut/slack
@@ -206,6 +209,7 @@ def newton(
     cost: Callable[[bool], float] | None = None,
     on_accept: Callable[[Any], None] | None = None,
     free_jacobian: bool = False,
+    costly_jacobian: bool = False,
 ) -> NewtonResult:
     """Damped Newton on ``evaluate(x, want_jacobian) -> (r, J or None, aux)`` (:mod:`._newton`).
 
@@ -218,7 +222,8 @@ def newton(
     n = x0.shape[0]
     x, xt, dx, r, J, fs, ist = NK.new_workspace(n)
     J0a = _NO_J if J0 is None or J0.shape != (n, n) else np.ascontiguousarray(J0)
-    want = NK.begin(x0, J0a, near, tolerance, max_iterations, x, xt, dx, r, J, fs, ist, free_jacobian)
+    want = NK.begin(x0, J0a, near, tolerance, max_iterations, x, xt, dx, r, J, fs, ist, free_jacobian,
+                    costly_jacobian)
     aux = None
     dummy = np.zeros((n, n))
     while True:
@@ -269,6 +274,7 @@ def _solve_set(problem: Problem, g, taut, scale, J0, near, budget) -> tuple[Newt
         tolerance=problem.tolerance, max_iterations=problem.max_iterations, J0=J0, near=near,
         budget=budget, cost=lambda want: problem.cost(want, len(x0)),
         on_accept=problem.accept, free_jacobian=problem.free_jacobian,
+        costly_jacobian=problem.costly_jacobian,
     )
     g_out = problem.unpack(result.x, taut, g, result.aux) if result.aux is not None else g
     return result, g_out

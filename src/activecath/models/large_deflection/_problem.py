@@ -65,7 +65,7 @@ class PullProblem(Problem):
         self.held = np.asarray(held, dtype=bool)
         self.pulls = np.where(self.held, pulls, 0.0)
         self.compliance = np.asarray(compliance, dtype=np.float64)
-        self.pull_scale = np.where(self.held, 1.0 / np.asarray(length_per_stiffness), 0.0)
+        self.pull_scale = 1.0 / np.asarray(length_per_stiffness, dtype=np.float64)
         self.tolerance = float(tolerance * np.min(self.pull_scale[self.held]))
         self.max_iterations = int(max_iterations)
 

@@ -36,11 +36,13 @@ the puller, which is the geometric shortening of the wire's path plus its own st
 The quasi-static solve (:mod:`._statics`) is a damped Newton root find of the generalized force
 balance at rest ``qfrc_passive - J_L^T tau + J_tip^T (f, m) + M J_com^T g = 0`` (``J_L`` the
 tendon Jacobians) together with the stroke of every taut pulled wire,
-``(L0 - L) + tau L_wire/EA = pull``, whose tension is an unknown. The Jacobian is finite
-differences in the joint coordinates (positions updated with ``mj_integratePos``; the factored
-Jacobian is reused while it contracts) and exact in the tensions. Which pulled wires are taut
-comes from the linearized chain (a cold start) or the warm start, then an active set; a Newton
-that stalls falls back on load continuation, all within a work budget (``max_jacobians``). The
+``(L0 - L) + tau L_wire/EA = pull``, whose tension is an unknown. It is solved by the
+shared strategy (:mod:`.._strategy`, the problem in :mod:`._problem`): the Jacobian is finite
+differences in the joint coordinates (positions updated with ``mj_integratePos``; carried by
+Broyden's update while the steps contract, since each one costs a force evaluation per degree
+of freedom) and exact in the tensions. Which pulled wires are taut comes from the linearized
+chain (a cold start) or the warm start, then the strategy's active set; a failed Newton falls
+back on a cold start and load continuation, all within a work budget (``max_jacobians``). The
 force tolerance ``force_tolerance`` is in N·m (every degree of freedom is rotational, so the
 residual is a joint torque). With obstacles (contacts), the solve instead settles the damped
 dynamics (``integrator``, default ``implicitfast``) with MuJoCo's actuators on a private copy
@@ -112,7 +114,9 @@ from ._layout import ChainLayout, ChainSize, chain_layout, chain_size, dof_for_m
 from ._obstacles import LumenObstacle, PlaneObstacle, TubeObstacle
 from ._obstacles import is_number as _is_real
 from ._spec import chain_spec, mjcf_text
-from ._statics import Workspace
+from .._strategy import Budget, BudgetSpent, Outcome, active_set, run
+from ._problem import StaticsProblem
+from ._statics import Chain, Workspace
 
 __all__ = [
     "MjcfExport",
@@ -364,6 +368,12 @@ class MultibodyModel(Model):
         self._L0 = cat.wire_inside_lengths
         self._c = cat.wire_compliances
         self._index(m)
+        self._chain = Chain(
+            tip_body=self._tip_body, tip_site=self._tip_site, base_body=int(self._body_ids[0]),
+            tendon_entry=self._tendon_entry, tendon_row=self._tendon_row, tendon_col=self._tendon_col,
+            rest_lengths=self._L0, compliance=self._c, force_tolerance=self._force_tol,
+            stroke_tolerance=opts.stroke_tolerance, force_limit=opts.force_limit,
+        )
         # MjData for the statics, one per concurrent solve, reused (an MjData costs ~1 ms).
         self._data_pool: list[mujoco.MjData] = []
         self._pool_lock = threading.Lock()
@@ -469,7 +479,7 @@ class MultibodyModel(Model):
         configured private copy and its data (settle)."""
         if self._solver == "settle":
             m = self._configured_copy(control, actuation, statics=True)
-            yield Workspace(self, m, mujoco.MjData(m), control, actuation, contacts=True,
+            yield Workspace(self._chain, m, mujoco.MjData(m), control, actuation, contacts=True,
                             max_jacobians=self.options.max_jacobians)
             return
         with self._pool_lock:
@@ -477,7 +487,7 @@ class MultibodyModel(Model):
         if d is None:
             d = mujoco.MjData(self.mj_model)
         try:
-            yield Workspace(self, self.mj_model, d, control, actuation, contacts=False,
+            yield Workspace(self._chain, self.mj_model, d, control, actuation, contacts=False,
                             max_jacobians=self.options.max_jacobians)
         finally:
             with self._pool_lock:
@@ -492,8 +502,8 @@ class MultibodyModel(Model):
         with quiet_mujoco():
             with self._workspace(control, actuation) as ws:
                 shape = self._solve_in(ws, control, initial_guess)
-            if initial_guess is None or shape.info.converged:
-                return shape
+            if initial_guess is None or shape.info.converged or self._solver == "newton":
+                return shape  # (the strategy has tried a cold start itself)
             # A warm start never does worse than a cold one: retry from the straight catheter.
             with self._workspace(control, actuation) as ws:
                 cold = self._solve_in(ws, control, None)
@@ -524,8 +534,10 @@ class MultibodyModel(Model):
         target = np.where(held, control.value, 0.0)
         settled = True
         corrections = 0
+        continuation_steps = active_rounds = 0
         if self._solver == "newton":
-            q, iterations, _, settled = ws.solve_static(q, tensions_guess, opts.max_iterations)
+            q, iterations, settled, continuation_steps, active_rounds = self._statics(ws, q, tensions_guess,
+                                                                                      initial_guess is not None)
         else:
             q, iterations, corrections = self._settle_with_servo(ws, q)
         F, _ = ws.balance(q, ws.tensions[ws.taut])
@@ -551,7 +563,7 @@ class MultibodyModel(Model):
             message = (f"the damped dynamics became unstable while settling (residual {res:.3g} N·m); "
                        "try a smaller options.timestep or a larger options.damping_time")
         elif not ok_force:
-            tried = (f"{iterations} Newton iterations, {ws.continuation_steps} load continuation steps"
+            tried = (f"{iterations} Newton iterations, {continuation_steps} load continuation steps"
                      if self._solver == "newton" else f"{iterations} settle steps and Newton iterations")
             message = f"force balance not met after {tried}{budget} (residual {res:.3g} N·m)"
             if np.any(held) and tau.max() > opts.force_limit:
@@ -576,8 +588,8 @@ class MultibodyModel(Model):
                 "residual_units": "N·m (largest out-of-balance joint torque)",
                 "jacobians": ws.jacobians,
                 "force_evaluations": ws.evaluations,
-                "continuation_steps": ws.continuation_steps,
-                "active_set_rounds": ws.active_set_rounds,
+                "continuation_steps": continuation_steps,
+                "active_set_rounds": active_rounds,
                 "servo_corrections": corrections,
                 "servo_stiffness": self.servo_stiffness.copy(),
                 "servo_absorbed_stroke": absorbed,
@@ -591,6 +603,51 @@ class MultibodyModel(Model):
         shape = self._shape_from_state(d, tau, info, pulls=np.where(held, target, np.nan))
         shape.state.update(ctrl=ws.ctrl.copy(), mode=control.mode.copy())
         return shape
+
+    def _statics(self, ws: Workspace, q: NDArray[np.float64], tensions_guess: NDArray[np.float64] | None,
+                 warm: bool) -> tuple[NDArray[np.float64], int, bool, int, int]:
+        """The statics through the shared strategy: from the warm start (its coordinates, and its
+        tensions or the linearized chain's), else cold, else by load continuation; the data is
+        left at the result. Returns (q, iterations, settled, continuation steps, active-set
+        rounds); ``ws.taut``/``ws.tensions`` hold the result's taut set and tensions."""
+        opts = self.options
+        problem = StaticsProblem(ws, ws.held, self._force_tol, opts.stroke_tolerance, opts.max_iterations)
+        start = None
+        if warm:
+            tau0 = tensions_guess if tensions_guess is not None else problem.linear_guess()
+            g0 = problem.guess(q, np.where(ws.held, tau0, 0.0))
+            start = (g0, ws.held & (tau0 > 0), None)
+        # a warm and a cold attempt each get the budget the model had for one solve
+        ws.max_jacobians = opts.max_jacobians * (2 if warm else 1)
+        budget = Budget(float(ws.max_jacobians))
+        out = run(problem, warm=start, budget=budget, warm_label="warm start")
+        settled = "cycles" not in out.reason
+        return self._leave(ws, problem, out), out.iterations, settled, out.continuation_steps, out.active_rounds
+
+    @staticmethod
+    def _leave(ws: Workspace, problem: StaticsProblem, out: Outcome) -> NDArray[np.float64]:
+        """Put the workspace at the outcome (its taut set, tensions and coordinates)."""
+        nq = ws.m.nq
+        q = out.g[:nq].copy() if out.aux is None else out.aux.q.copy()
+        ws.taut = out.taut.copy()
+        ws.scale = 1.0
+        tau = problem.tensions(out.g, out.taut, 1.0)
+        ws.balance(q, tau[ws.taut])
+        if out.ok:
+            ws.tensions = np.where(ws.taut, np.maximum(ws.tensions, 0.0), ws.tensions)
+        return q
+
+    def _polish(self, ws: Workspace, q: NDArray[np.float64]) -> tuple[NDArray[np.float64], int]:
+        """Newton (the strategy's) on the balance at rest with contacts, from ``q``."""
+        problem = StaticsProblem(ws, np.zeros_like(ws.held), self._force_tol, self.options.stroke_tolerance,
+                                 self.options.max_iterations)
+        g = problem.guess(q, np.zeros(len(ws.held)))
+        try:
+            out = active_set(problem, g, problem.held, budget=Budget(float(ws.max_jacobians - ws.jacobians)))
+        except BudgetSpent:
+            return q, 0
+        q_out = out.aux.q.copy() if out.aux is not None else q
+        return q_out, out.iterations
 
     def _settle_with_servo(self, ws: Workspace, q: NDArray[np.float64]) -> tuple[NDArray[np.float64], int, int]:
         """The settle solver (obstacles): damped dynamics with the pull servos, polished by
@@ -607,7 +664,7 @@ class MultibodyModel(Model):
             if res > self._force_tol and not ws.unstable:
                 # Contacts that chatter or creep (frictionless ones especially) settle slowly:
                 # finish with Newton on the balance at rest, contacts included.
-                q_polish, _, it_polish, _ = ws.newton(q, np.zeros(0), opts.max_iterations)
+                q_polish, it_polish = self._polish(ws, q)
                 it += it_polish
                 F_polish, _ = ws.balance(q_polish, np.zeros(0))
                 if float(np.max(np.abs(F_polish))) < res:

@@ -3,7 +3,8 @@
 MuJoCo's split (STYLE.md): the compiled ``MjModel`` is built once and shared; everything one
 computation touches lives in an ``MjData`` and, here, in a :class:`Workspace` made per solve.
 No solve writes to the shared model, so one :class:`~._model.MultibodyModel` can serve many
-threads.
+threads. A workspace reads the chain's constants from a :class:`Chain` (MuJoCo ids, wire
+lengths and compliances, tolerances), not from the model.
 
 Two kinds of workspace:
 
@@ -11,8 +12,8 @@ Two kinds of workspace:
   at rest is assembled from MuJoCo's pieces (kinematics, tendons, joint springs), the wire
   tensions (not MuJoCo's actuators) and gravity as ``M J_com^T g`` of the whole chain. The
   unknowns are the joint coordinates and the tension of every taut pulled wire, whose stroke
-  is a constraint (:meth:`Workspace.balance`); :meth:`Workspace.solve_static` adds the
-  slack-wire active set and load continuation, within a work budget.
+  is a constraint (:meth:`Workspace.balance`); the shared strategy solves it (the slack-wire
+  active set, load continuation and work budget: :mod:`._problem`).
 - *dynamics* (``contacts=True``): a private copy of the model whose actuators, gravity and
   time step are configured for this run (:meth:`~._model.MultibodyModel._configured_copy`),
   stepped by MuJoCo; the balance at rest is MuJoCo's ``qfrc_smooth + qfrc_constraint``
@@ -22,23 +23,37 @@ Two kinds of workspace:
 from __future__ import annotations
 
 import math
-import warnings
-from typing import TYPE_CHECKING
+from dataclasses import dataclass
 
 import mujoco
 import numpy as np
 from numpy.typing import NDArray
-from scipy.linalg import LinAlgWarning, cho_factor, lu_factor, lu_solve, solve_triangular
+from scipy.linalg import cho_factor, solve_triangular
 from scipy.optimize import nnls
 
 from ..base import TENSION, Actuation, WireControl
 
-if TYPE_CHECKING:
-    from ._model import MultibodyModel
-
-__all__ = ["Workspace"]
+__all__ = ["Chain", "Workspace"]
 
 _NONE = np.zeros(0)
+
+
+@dataclass(frozen=True, slots=True)
+class Chain:
+    """Constants of a compiled chain that a solve reads (built once by the model)."""
+
+    tip_body: int
+    tip_site: int
+    base_body: int
+    #: MuJoCo's sparse tendon Jacobian rows: entry e is row tendon_row[e], column tendon_col[e]
+    tendon_entry: NDArray[np.int64]
+    tendon_row: NDArray[np.int64]
+    tendon_col: NDArray[np.int64]
+    rest_lengths: NDArray[np.float64]  # L0 of every wire inside the catheter, m
+    compliance: NDArray[np.float64]  # c = L/EA, m/N
+    force_tolerance: float  # N·m
+    stroke_tolerance: float  # m
+    force_limit: float  # N
 
 
 class Workspace:
@@ -46,7 +61,7 @@ class Workspace:
 
     Parameters
     ----------
-    model : MultibodyModel
+    chain : Chain
         Constants of the chain (read only).
     m : mujoco.MjModel
         The shared model (statics) or a configured private copy (dynamics).
@@ -61,9 +76,9 @@ class Workspace:
         force evaluation per degree of freedom).
     """
 
-    def __init__(self, model: MultibodyModel, m: mujoco.MjModel, d: mujoco.MjData, control: WireControl,
+    def __init__(self, chain: Chain, m: mujoco.MjModel, d: mujoco.MjData, control: WireControl,
                  actuation: Actuation, *, contacts: bool, max_jacobians: int = 40) -> None:
-        self.model = model
+        self.chain = chain
         self.m, self.d = m, d
         self.control = control
         self.contacts = contacts
@@ -76,22 +91,29 @@ class Workspace:
         self.has_tip_load = bool(actuation.has_tip_force or actuation.has_tip_moment)
         self.gravity = None if actuation.gravity is None else np.array(actuation.gravity, dtype=np.float64)
         self.scale = 1.0  # load scale of the continuation: every load and pull times this
-        self._given = np.where(control.mode == TENSION, control.value, 0.0)  # tension control, N
-        self.taut = np.zeros(model.catheter.wire_count, dtype=bool)  # pulled wires with tension unknowns
-        self.tensions = np.zeros(model.catheter.wire_count)
-        self.lu: tuple | None = None  # factored Jacobian, reused while it contracts
+        self.given = np.where(control.mode == TENSION, control.value, 0.0)  # tension control, N
+        self.taut = np.zeros(len(control.mode), dtype=bool)  # pulled wires with tension unknowns
+        self.tensions = np.zeros(len(control.mode))
         self.max_jacobians = max_jacobians
         self.jacobians = 0
         self.evaluations = 0
-        self.continuation_steps = 0
-        self.active_set_rounds = 0
         self.ramp_from: NDArray[np.float64] | None = None
         self.unstable = False  # MuJoCo flagged non-finite accelerations while stepping
         self.linear_peak = 0.0  # largest tension of the linearized chain's cold guess, N
         self._jac_com = np.zeros((3, m.nv))
         self._external_buf = np.zeros(m.nv)
-        self._force_tol = model._force_tol
-        self._stroke_tol = model.options.stroke_tolerance
+
+    @property
+    def compliance(self) -> NDArray[np.float64]:
+        return self.chain.compliance
+
+    @property
+    def force_limit(self) -> float:
+        return self.chain.force_limit
+
+    def shortening(self, ten_length: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Geometric shortening of every wire's path, ``L0 - L``, m."""
+        return self.chain.rest_lengths - ten_length
 
     @property
     def budget_left(self) -> bool:
@@ -103,9 +125,9 @@ class Workspace:
         out = self._external_buf
         out[:] = 0.0
         if self.has_tip_load:
-            model, d = self.model, self.d
-            point = d.site_xpos[model._tip_site].copy()
-            mujoco.mj_applyFT(self.m, d, self.tip_force, self.tip_moment, point, model._tip_body, out)
+            chain, d = self.chain, self.d
+            point = d.site_xpos[chain.tip_site].copy()
+            mujoco.mj_applyFT(self.m, d, self.tip_force, self.tip_moment, point, chain.tip_body, out)
         return out
 
     def balance(self, q: NDArray[np.float64], tau_taut: NDArray[np.float64]) -> tuple[NDArray, NDArray]:
@@ -124,7 +146,7 @@ class Workspace:
           contacts of the configured copy) plus the tip load; no stroke constraints.
         """
         m, d = self.m, self.d
-        model = self.model
+        chain = self.chain
         self.evaluations += 1
         d.qpos[:] = q
         d.qvel[:] = 0.0
@@ -137,164 +159,48 @@ class Workspace:
         mujoco.mj_tendon(m, d)
         mujoco.mj_passive(m, d)
         lam = self.scale
-        tau = self._given * lam
+        tau = self.given * lam
         if len(tau_taut):
             tau[self.taut] = tau_taut
         self.tensions = tau
         # A wire pulls its tendon shorter: generalized force -J_L^T tau (J_L in MuJoCo's sparse
         # row storage: entry e is row tendon_row[e], column tendon_col[e]).
-        pull = np.bincount(model._tendon_col, weights=d.ten_J[model._tendon_entry] * tau[model._tendon_row],
+        pull = np.bincount(chain.tendon_col, weights=d.ten_J[chain.tendon_entry] * tau[chain.tendon_row],
                            minlength=m.nv)
         F = d.qfrc_passive - pull
         if self.has_tip_load:
             F += lam * self.external()
         if self.gravity is not None:
             # sum over bodies of m_b J_b^T g = M J_com^T g (the whole chain's centre of mass)
-            base = model._body_ids[0]
+            base = chain.base_body
             mujoco.mj_jacSubtreeCom(m, d, self._jac_com, base)
             F += lam * m.body_subtreemass[base] * (self._jac_com.T @ self.gravity)
         if not len(tau_taut):
             return F, _NONE
         t = self.taut
-        G = (model._L0[t] - d.ten_length[t]) + model._c[t] * tau_taut - lam * self.control.value[t]
+        G = (chain.rest_lengths[t] - d.ten_length[t]) + chain.compliance[t] * tau_taut - lam * self.control.value[t]
         return F, G
 
-    def _merit(self, F: NDArray[np.float64], G: NDArray[np.float64]) -> float:
-        """Residual norm in units of the tolerances (force and stroke weigh alike)."""
-        return math.sqrt(float(F @ F) / self._force_tol**2 + float(G @ G) / self._stroke_tol**2)
+    def tendon_jacobian(self) -> NDArray[np.float64]:
+        """Dense ``J_L`` (n_tendon, nv) of the current kinematics, from MuJoCo's sparse rows."""
+        chain = self.chain
+        JL = np.zeros((self.m.ntendon, self.m.nv))
+        JL[chain.tendon_row, chain.tendon_col] = self.d.ten_J[chain.tendon_entry]
+        return JL
 
-    def _met(self, F: NDArray[np.float64], G: NDArray[np.float64]) -> bool:
-        return bool(np.max(np.abs(F), initial=0.0) <= self._force_tol
-                    and np.max(np.abs(G), initial=0.0) <= self._stroke_tol)
+    def tension_columns(self, J: NDArray[np.float64], row_scale: NDArray[np.float64]) -> None:
+        """The exact tension columns of the Jacobian of ``(F, row_scale * G)`` at the current
+        kinematics: ``dF/dtau = -J_L^T``, ``dG/dtau = c`` (diagonal), for the taut wires."""
+        nv = self.m.nv
+        nt = int(np.count_nonzero(self.taut))
+        if nt == 0:
+            return
+        J[:nv, nv:] = -self.tendon_jacobian()[self.taut].T
+        J[nv:, nv:] = np.diag(row_scale * self.chain.compliance[self.taut])
 
-    # --- Newton -----------------------------------------------------------------------------
-    def jacobian(self, q: NDArray[np.float64], tau_taut: NDArray[np.float64]) -> NDArray[np.float64]:
-        """Jacobian of (F, G) in (q, tau_taut): forward differences in q (one force evaluation
-        per degree of freedom), exact in the tensions (``dF/dtau = -J_L^T``, ``dG/dtau = c``)."""
-        m, model = self.m, self.model
-        nv, nt = m.nv, len(tau_taut)
-        F, G = self.balance(q, tau_taut)
-        J = np.empty((nv + nt, nv + nt))
-        if nt:
-            JL = np.zeros((m.ntendon, nv))
-            JL[model._tendon_row, model._tendon_col] = self.d.ten_J[model._tendon_entry]
-            J[:nv, nv:] = -JL[self.taut].T
-            J[nv:, nv:] = np.diag(model._c[self.taut])
-        h = 1e-7
-        dq = np.zeros(nv)
-        qp = np.empty_like(q)
-        for k in range(nv):
-            dq[:] = 0.0
-            dq[k] = h
-            qp[:] = q
-            mujoco.mj_integratePos(m, qp, dq, 1.0)
-            Fp, Gp = self.balance(qp, tau_taut)
-            J[:nv, k] = (Fp - F) / h
-            J[nv:, k] = (Gp - G) / h
-        self.jacobians += 1
-        return J
-
-    def newton(self, q: NDArray[np.float64], tau_taut: NDArray[np.float64],
-               max_iterations: int) -> tuple[NDArray, NDArray, int, bool]:
-        """Damped Newton on (F, G) = 0 at the current load scale and taut set.
-
-        The factored Jacobian is kept while it still contracts the residual fast (by 3x or
-        more per step), since one Jacobian costs one force evaluation per degree of freedom.
-        It stops early when the residual has not halved in 6 steps (stalled: the caller's
-        load continuation does better than more steps). Returns the final coordinates and taut
-        tensions, the iterations and whether both tolerances are met; the data holds the final
-        state.
-        """
-        m = self.m
-        nv = m.nv
-        F, G = self.balance(q, tau_taut)
-        ok = self._met(F, G)
-        it = 0
-        best, since = self._merit(F, G), 0
-        while not ok and it < max_iterations:
-            if since >= 6:
-                break  # stalled: no halving of the residual in 6 steps (continuation does better)
-            fresh = self.lu is None
-            if fresh:
-                if not self.budget_left:
-                    break
-                J = self.jacobian(q, tau_taut)
-                if not np.all(np.isfinite(J)):
-                    break
-                with warnings.catch_warnings():
-                    warnings.simplefilter("ignore", LinAlgWarning)
-                    self.lu = lu_factor(J, check_finite=False)
-            it += 1
-            step = lu_solve(self.lu, -np.concatenate([F, G]), check_finite=False)
-            if not np.all(np.isfinite(step)):
-                self.lu = None
-                if fresh:
-                    break
-                continue
-            # Backtracking on the residual norm keeps a slackening wire from throwing the step.
-            merit0 = self._merit(F, G)
-            alpha = 1.0
-            while True:
-                qn = q.copy()
-                mujoco.mj_integratePos(m, qn, step[:nv], alpha)
-                tn = tau_taut + alpha * step[nv:]
-                Fn, Gn = self.balance(qn, tn)
-                merit1 = self._merit(Fn, Gn)
-                if merit1 <= (1.0 - 1e-4 * alpha) * merit0 or alpha < 1e-6:
-                    break
-                alpha *= 0.5
-            if not math.isfinite(merit1):
-                self.lu = None
-                break
-            if merit1 > merit0 / 3.0:
-                self.lu = None  # slow progress: a fresh Jacobian next time
-                if not fresh and merit1 >= merit0:
-                    continue  # a stale Jacobian's failed step: redo it with a fresh one
-            q, tau_taut, F, G = qn, tn, Fn, Gn
-            ok = self._met(F, G)
-            since += 1
-            if merit1 < 0.5 * best:
-                best, since = merit1, 0
-        self.balance(q, tau_taut)  # leave the data at the final state
-        return q, tau_taut, it, ok
-
-    def _solve_fixed_set(self, q: NDArray[np.float64], tau_taut: NDArray[np.float64],
-                         max_iterations: int) -> tuple[NDArray, NDArray, int, bool]:
-        """Newton at the full load; where it fails, load continuation from the unloaded,
-        straight catheter: the load scale rises by steps that double on success and halve on
-        failure (the rule of the cosserat model), within the work budget."""
-        self.scale = 1.0
-        q1, t1, it, ok = self.newton(q, tau_taut, max_iterations)
-        if ok or not self.budget_left:
-            return q1, t1, it, ok
-        lam, dlam = 0.0, 0.25
-        q = self.m.qpos0.copy()  # the exact solution at zero load
-        tau_taut = np.zeros(int(self.taut.sum()))
-        self.lu = None
-        while lam < 1.0 and self.budget_left and self.continuation_steps < 64:
-            target = min(1.0, lam + dlam)
-            self.scale = target
-            guess = tau_taut * (target / lam) if lam > 0 else tau_taut
-            qt, tt, k, ok_t = self.newton(q, guess, max_iterations)
-            it += k
-            self.continuation_steps += 1
-            if ok_t:
-                lam, q, tau_taut = target, qt, tt
-                dlam = min(2.0 * dlam, 1.0)
-            else:
-                self.lu = None
-                dlam *= 0.5
-                if dlam < 1e-6:
-                    break
-        self.scale = 1.0
-        if lam < 1.0:
-            # report the unconverged full-load state nearest to it (the last accepted iterate)
-            q, tau_taut, _, _ = self.newton(q, tau_taut * (1.0 / max(lam, 1e-12)) if lam > 0 else tau_taut, 0)
-        return q, tau_taut, it, lam >= 1.0
-
-    def linear_tensions(self) -> NDArray[np.float64]:
+    def linear_tensions(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Tensions of the pulled wires in the linearized chain about the straight pose (a cold
-        guess of which wires are taut).
+        guess of which wires are taut), and each one's linear stiffness ``1 / (A + C)_ii`` (N/m).
 
         About the straight, unloaded pose the stiffness is the joint springs' ``K`` (diagonal)
         and a wire's shortening is ``-J_L dq``: the held wires' tensions solve the linear
@@ -304,75 +210,30 @@ class Workspace:
         constrained least-squares problem ``min |R tau - R^-T b|``, ``R^T R = A + C``, ``tau >= 0``
         (scipy's ``nnls``).
         """
-        m, model = self.m, self.model
+        m, chain = self.m, self.chain
         held = self.held
         out = np.where(self.control.mode == TENSION, self.control.value, 0.0)
+        stiffness = np.zeros(len(held))
         if not np.any(held):
-            return out
-        saved = self.taut
+            return out, stiffness
+        saved, saved_scale = self.taut, self.scale
         self.taut = np.zeros_like(held)
+        self.scale = 1.0
         F0, _ = self.balance(m.qpos0, np.zeros(0))
-        self.taut = saved
-        JL = np.zeros((m.ntendon, m.nv))
-        JL[model._tendon_row, model._tendon_col] = self.d.ten_J[model._tendon_entry]
+        self.taut, self.scale = saved, saved_scale
+        JL = self.tendon_jacobian()
         k = m.jnt_stiffness[m.dof_jntid]
         Kinv_JLt = JL.T / k[:, None]
         s0 = -(JL @ (F0 / k))
-        A = (JL @ Kinv_JLt)[np.ix_(held, held)] + np.diag(model._c[held])
+        A = (JL @ Kinv_JLt)[np.ix_(held, held)] + np.diag(chain.compliance[held])
+        stiffness[held] = 1.0 / np.maximum(np.diag(A), 1e-300)
         b = self.control.value[held] - s0[held]
         A = A + 1e-12 * (np.trace(A) / len(A) + 1e-300) * np.eye(len(A))  # PSD -> PD
         R, _ = cho_factor(A, lower=False)
         R = np.triu(R)
         tau, _ = nnls(R, solve_triangular(R, b, trans="T", lower=False))
         out[held] = tau
-        return out
-
-    def solve_static(self, q: NDArray[np.float64], tensions_guess: NDArray[np.float64] | None,
-                     max_iterations: int) -> tuple[NDArray, int, bool, bool]:
-        """The statics: Newton (with continuation) on a set of taut pulled wires, and the
-        active set around it: a taut wire cannot push, a slack one must not be stretched.
-        The first taut set is that of ``tensions_guess`` (a warm start's), or of the linearized
-        chain (:meth:`linear_tensions`).
-
-        Returns the coordinates, the iterations, whether the balance and strokes are met, and
-        whether the taut/slack set settled; ``tensions`` holds the final tensions.
-        """
-        control = self.control
-        held = self.held
-        model = self.model
-        pulls = np.where(held, control.value, 0.0)
-        if tensions_guess is None:
-            tensions_guess = self.linear_tensions()
-            self.linear_peak = float(np.max(tensions_guess, initial=0.0))
-            tensions_guess = np.minimum(tensions_guess, model.options.force_limit)
-        self.taut = held & (tensions_guess > 0)
-        total = 0
-        settled = True
-        tau_scale = 1e-9 * (1.0 + float(np.max(np.abs(np.where(control.tensioned, control.value, 0.0)),
-                                               initial=0.0)))
-        while True:
-            q, tau_taut, it, ok = self._solve_fixed_set(q, tensions_guess[self.taut], max_iterations)
-            total += it
-            self.active_set_rounds += 1
-            if not ok or not np.any(held):
-                break
-            tau = self.tensions.copy()
-            shortening = model._L0 - self.d.ten_length
-            neg = held & self.taut & (tau < -tau_scale)
-            over = held & ~self.taut & (pulls - shortening > self._stroke_tol)
-            if not np.any(neg) and not np.any(over):
-                break
-            if self.active_set_rounds > 2 * len(held) + 2:
-                settled = False
-                break
-            if np.any(neg):
-                worst = np.flatnonzero(neg)[np.argmin(tau[neg])]
-                self.taut[worst] = False
-            self.taut |= over
-            tensions_guess = np.maximum(tau, 0.0)
-            self.lu = None  # the unknowns changed
-        self.tensions = np.where(self.taut, np.maximum(self.tensions, 0.0), self.tensions) if ok else self.tensions
-        return q, total, ok, settled
+        return out, stiffness
 
     # --- settling the damped dynamics -------------------------------------------------------
     def settle(self, q: NDArray[np.float64], tol: float, max_steps: int, ramp: int) -> tuple[NDArray, float, int]:
