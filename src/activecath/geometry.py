@@ -5,6 +5,12 @@ Conventions
 A bend of angle ``theta`` toward direction ``beta`` (both rad) rotates the base frame by
 ``R = Rz(beta) Ry(theta) Rz(-beta)``: the tangent tilts toward ``(cos beta, sin beta, 0)`` and the
 frame is carried without twist. This is exactly the paper's (A.11) (Liu, Xu, Qi, Appendix).
+
+Written once here and used everywhere: the rotation log map (:func:`rotation_vectors_between`
+over a stack of frames; its jitted kernel ``relative_rotation_vector`` is in
+:mod:`._geometry_kernels`, imported on first use so that this module does not load numba), the nearest rotation by
+Newton–Schulz steps (:func:`nearest_rotations`) and rotation-minimizing frames
+(:func:`rotation_minimizing_frames`).
 """
 
 from __future__ import annotations
@@ -16,7 +22,10 @@ __all__ = [
     "arc_poses",
     "bend_from_rotation",
     "bend_vector",
+    "nearest_rotations",
     "rotation_from_bend",
+    "rotation_minimizing_frames",
+    "rotation_vectors_between",
     "rotations_orthonormal_error",
 ]
 
@@ -107,3 +116,73 @@ def rotations_orthonormal_error(R: ArrayLike) -> float:
     R = np.asarray(R, float)
     eye = np.eye(3)
     return float(np.max(np.abs(np.einsum("...ji,...jk->...ik", R, R) - eye)))
+
+
+def rotation_vectors_between(rotations: ArrayLike) -> NDArray[np.float64]:
+    """``log(R_k^T R_k+1)^vee`` for k = 0 .. n-2 (:func:`relative_rotation_vector`), shape (n-1, 3):
+    the turning between consecutive frames, in the first one's axes (the curvature vector times
+    the interval's length), exact for any angle below pi."""
+    from ._geometry_kernels import vectors_between
+
+    R = np.ascontiguousarray(rotations, dtype=np.float64)
+    out = np.zeros((max(R.shape[0] - 1, 0), 3))
+    if R.shape[0] > 1:
+        vectors_between(R, out)
+    return out
+
+
+def nearest_rotations(R: ArrayLike, steps: int = 1) -> NDArray[np.float64]:
+    """Newton–Schulz steps ``R <- R (3 I - R^T R) / 2`` toward the nearest rotation of each matrix
+    in a stack (..., 3, 3): each step squares the orthonormality error (Björck and Bowie 1971,
+    eq. 2.6; Higham, *Functions of Matrices*, 2008, eq. 8.20), for matrices already near SO(3)
+    (an integrator's frames)."""
+    out = np.asarray(R, dtype=np.float64)
+    eye3 = 3.0 * np.eye(3)
+    for _ in range(steps):
+        gram = np.einsum("...ji,...jk->...ik", out, out)
+        out = 0.5 * np.einsum("...ij,...jk->...ik", out, eye3 - gram)
+    return out
+
+
+def rotation_minimizing_frames(points: ArrayLike, tangents: ArrayLike, first_normal: ArrayLike) -> NDArray[np.float64]:
+    """Rotation-minimizing frames along a polyline by double reflection (Wang, Jüttler, Zheng,
+    Liu, "Computation of rotation minimizing frames", ACM Trans. Graph. 27(1), 2008, Algorithm 1;
+    doi:10.1145/1330511.1330513).
+
+    Parameters
+    ----------
+    points : array_like (n, 3)
+    tangents : array_like (n, 3)
+        Unit tangents at the points.
+    first_normal : array_like (3,)
+        The first frame's normal (unit, orthogonal to the first tangent).
+
+    Returns
+    -------
+    ndarray (n, 3, 3)
+        Columns: normal, ``tangent x normal``, tangent. Each normal is reflected across the
+        chord to the next point, then across the bisector of the reflected and the next
+        tangent, and re-orthonormalized against the tangent. A repeated point (zero chord)
+        keeps the previous normal.
+    """
+    p = np.asarray(points, dtype=np.float64)
+    t = np.asarray(tangents, dtype=np.float64)
+    m = len(p)
+    frames = np.empty((m, 3, 3))
+    x = np.array(first_normal, dtype=np.float64)
+    for i in range(m):
+        if i > 0:
+            v1 = p[i] - p[i - 1]
+            c1 = np.dot(v1, v1)
+            if c1 >= 1e-30:
+                xl = x - (2.0 / c1) * np.dot(v1, x) * v1
+                tl = t[i - 1] - (2.0 / c1) * np.dot(v1, t[i - 1]) * v1
+                v2 = t[i] - tl
+                c2 = np.dot(v2, v2)
+                x = xl - (2.0 / c2) * np.dot(v2, xl) * v2 if c2 > 1e-30 else xl
+            x = x - np.dot(x, t[i]) * t[i]
+            x /= np.linalg.norm(x)
+        frames[i, :, 0] = x
+        frames[i, :, 1] = np.cross(t[i], x)
+        frames[i, :, 2] = t[i]
+    return frames

@@ -36,6 +36,8 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
+from ..geometry import rotation_vectors_between
+
 __all__ = ["check", "discrete_turning", "non_finite_fields", "strain_warnings", "warnings_for"]
 
 _ORTHONORMAL_TOL = 1e-6
@@ -63,17 +65,10 @@ def discrete_turning(rotations: NDArray[np.float64]) -> NDArray[np.float64]:
     """Rotation vectors (base of each interval's start frame) between consecutive frames.
 
     ``rotvec(R_k^T R_{k+1})`` for k = 0 .. n-2, shape (n-1, 3): the curvature vector times the
-    interval's length, exact for any angle below pi.
+    interval's length, exact for any angle below pi (the rotation log map,
+    :func:`...geometry.rotation_vectors_between`).
     """
-    rel = np.einsum("nji,njk->nik", rotations[:-1], rotations[1:])
-    axis = np.stack([rel[:, 2, 1] - rel[:, 1, 2], rel[:, 0, 2] - rel[:, 2, 0],
-                     rel[:, 1, 0] - rel[:, 0, 1]], axis=1)
-    cos = np.clip(0.5 * (rel[:, 0, 0] + rel[:, 1, 1] + rel[:, 2, 2] - 1.0), -1.0, 1.0)
-    angle = np.arccos(cos)
-    sin = np.sqrt(np.maximum(1.0 - cos * cos, 0.0))
-    # angle / (2 sin angle), -> 1/2 as the angle -> 0
-    scale = np.where(sin > 1e-8, angle / np.maximum(2.0 * sin, 1e-300), 0.5 + angle * angle / 12.0)
-    return axis * scale[:, None]
+    return rotation_vectors_between(rotations)
 
 
 def _load_strain_bound(shape) -> float:

@@ -12,33 +12,12 @@ import math
 import numpy as np
 from numba import njit
 
+from .._geometry_kernels import relative_rotation_vector as _rotvec  # the rotation log map
+
 __all__ = ["CHECK_FOLD", "CHECK_LENGTH", "CHECK_NONFINITE", "CHECK_ROTATION", "CHECK_SHORT_WIRE",
            "CHECK_WIRE_LENGTH", "clash", "plausibility", "turning_summary"]
 
 CHECK_NONFINITE, CHECK_ROTATION, CHECK_LENGTH, CHECK_WIRE_LENGTH, CHECK_SHORT_WIRE, CHECK_FOLD = 1, 2, 3, 4, 5, 6
-
-
-@njit(cache=True, error_model="numpy")
-def _rotvec(A, B, out):
-    """rotvec(A^T B) into ``out`` (3,), exact for angles below pi."""
-    rel = np.empty((3, 3))
-    for i in range(3):
-        for j in range(3):
-            acc = 0.0
-            for k in range(3):
-                acc += A[k, i] * B[k, j]
-            rel[i, j] = acc
-    ax0 = rel[2, 1] - rel[1, 2]
-    ax1 = rel[0, 2] - rel[2, 0]
-    ax2 = rel[1, 0] - rel[0, 1]
-    c = 0.5 * (rel[0, 0] + rel[1, 1] + rel[2, 2] - 1.0)
-    c = min(1.0, max(-1.0, c))
-    angle = math.acos(c)
-    sn = math.sqrt(max(1.0 - c * c, 0.0))
-    scale = angle / (2.0 * sn) if sn > 1e-8 else 0.5 + angle * angle / 12.0
-    out[0] = ax0 * scale
-    out[1] = ax1 * scale
-    out[2] = ax2 * scale
 
 
 @njit(cache=True, error_model="numpy")

@@ -163,9 +163,11 @@ class Problem(ABC):
 
     def begin(self, g: NDArray[np.float64]) -> None:
         """A Newton solve starts from the guess ``g`` (problems that keep per-solve data reset it)."""
+        return None  # default: nothing kept between evaluations
 
     def accept(self, aux: Any) -> None:
         """An evaluation became Newton's current iterate."""
+        return None  # default: nothing kept between evaluations
 
     def set_tensions(self, g: NDArray[np.float64], wires: NDArray[np.bool_],
                      values: NDArray[np.float64]) -> NDArray[np.float64]:

@@ -54,6 +54,8 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.interpolate import BSpline, splprep
 from scipy.spatial import cKDTree
 
+from ..geometry import rotation_minimizing_frames
+
 __all__ = ["Branch", "Segment", "Vessel", "VesselError", "resolve_target"]
 
 _STRAIGHT_CURVATURE = 1.0  # 1/m (radius 1 m): below it the Frenet frame, and torsion, is noise
@@ -542,27 +544,12 @@ class Vessel:
 
 
 def _rotation_minimizing_frames(p: NDArray[np.float64], t: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Double-reflection rotation-minimizing frames (Wang et al. 2008, Algorithm 1)."""
-    m = len(p)
-    frames = np.empty((m, 3, 3))
+    """Double-reflection rotation-minimizing frames (:func:`..geometry.rotation_minimizing_frames`),
+    the first normal the world x axis (y where the tangent is near x) made orthogonal."""
     x = np.array([1.0, 0.0, 0.0]) if abs(t[0, 0]) < 0.9 else np.array([0.0, 1.0, 0.0])
     x = x - np.dot(x, t[0]) * t[0]
     x /= np.linalg.norm(x)
-    for i in range(m):
-        if i > 0:
-            v1 = p[i] - p[i - 1]
-            c1 = np.dot(v1, v1)
-            xl = x - (2.0 / c1) * np.dot(v1, x) * v1
-            tl = t[i - 1] - (2.0 / c1) * np.dot(v1, t[i - 1]) * v1
-            v2 = t[i] - tl
-            c2 = np.dot(v2, v2)
-            x = xl - (2.0 / c2) * np.dot(v2, xl) * v2 if c2 > 1e-30 else xl
-            x = x - np.dot(x, t[i]) * t[i]
-            x /= np.linalg.norm(x)
-        frames[i, :, 0] = x
-        frames[i, :, 1] = np.cross(t[i], x)
-        frames[i, :, 2] = t[i]
-    return frames
+    return rotation_minimizing_frames(p, t, x)
 
 
 def _carry_frames(base: NDArray[np.float64], t: NDArray[np.float64]) -> NDArray[np.float64]:

@@ -17,6 +17,8 @@ from functools import lru_cache
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ..geometry import rotation_minimizing_frames
+
 __all__ = [
     "disk_mesh",
     "transport_frames",
@@ -74,7 +76,9 @@ def tube_faces(n_rings: int, sides: int = TUBE_SIDES, capped: bool = True) -> ND
 
 
 def transport_frames(points: ArrayLike) -> NDArray[np.float64]:
-    """Rotation-minimising frames along a polyline (double reflection, Wang et al. 2008).
+    """Rotation-minimising frames along a polyline (double reflection, Wang et al. 2008:
+    :func:`activecath.geometry.rotation_minimizing_frames`), with vertex tangents the mean of
+    the adjacent segment directions.
 
     Parameters
     ----------
@@ -113,22 +117,7 @@ def transport_frames(points: ArrayLike) -> NDArray[np.float64]:
     axis = np.eye(3)[int(np.argmin(np.abs(t0)))]
     r = axis - np.dot(axis, t0) * t0
     r /= np.linalg.norm(r)
-    normals = np.empty((n, 3))
-    normals[0] = r
-    for i in range(n - 1):
-        v1 = p[i + 1] - p[i]
-        c1 = float(v1 @ v1)
-        if c1 < 1e-30:
-            normals[i + 1] = normals[i]
-            continue
-        r_l = normals[i] - (2.0 / c1) * float(v1 @ normals[i]) * v1
-        t_l = tangent[i] - (2.0 / c1) * float(v1 @ tangent[i]) * v1
-        v2 = tangent[i + 1] - t_l
-        c2 = float(v2 @ v2)
-        normals[i + 1] = r_l if c2 < 1e-30 else r_l - (2.0 / c2) * float(v2 @ r_l) * v2
-    normals -= np.einsum("ij,ij->i", normals, tangent)[:, None] * tangent
-    normals /= np.linalg.norm(normals, axis=1)[:, None]
-    return np.stack([normals, np.cross(tangent, normals), tangent], axis=2)
+    return rotation_minimizing_frames(p, tangent, r)
 
 
 @lru_cache(maxsize=8)

@@ -46,14 +46,12 @@ tangent, one LCP per iteration.
 from __future__ import annotations
 
 import math
-import os
-import threading
-from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 from numba import njit
 
 from .._linalg import solve_small as _solve_small
+from .._threads import in_parallel
 
 __all__ = [
     "OK",
@@ -906,19 +904,6 @@ def _solve_chunk(lo, hi, D, T, tables, chord, tol, max_iter, out):
 
 
 _PARALLEL_FROM = 4096  # rows; below this a thread pool costs more than it saves
-_POOL: list = []
-_POOL_LOCK = threading.Lock()
-
-
-def _pool() -> tuple[ThreadPoolExecutor, int]:
-    """A thread pool as wide as the cores this process may use (the kernels release the GIL),
-    and that width."""
-    with _POOL_LOCK:
-        if not _POOL:
-            cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
-            cores = max(1, cores)
-            _POOL.extend([ThreadPoolExecutor(max_workers=cores, thread_name_prefix="activecath-cc"), cores])
-        return _POOL[0], _POOL[1]
 
 
 def solve_rows(D, T, tables, chord, tol, max_iter, out):
@@ -935,10 +920,4 @@ def solve_rows(D, T, tables, chord, tol, max_iter, out):
         if B:
             _solve_chunk(0, B, D, T, tables, chord, tol, max_iter, out)
         return
-    pool, workers = _pool()
-    chunks = 4 * workers
-    bounds = [B * c // chunks for c in range(chunks + 1)]
-    jobs = [pool.submit(_solve_chunk, lo, hi, D, T, tables, chord, tol, max_iter, out)
-            for lo, hi in zip(bounds[:-1], bounds[1:], strict=True)]
-    for job in jobs:
-        job.result()
+    in_parallel(lambda lo, hi: _solve_chunk(lo, hi, D, T, tables, chord, tol, max_iter, out), B, min_chunk=1)

@@ -95,9 +95,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ...design import Catheter
+from ...geometry import nearest_rotations
 from .. import _rod_kernels as RK
 from .. import _strategy as S
 from .._assemble import assemble
+from .._threads import in_parallel
 from ..base import (
     DISPLACEMENT,
     TENSION,
@@ -111,7 +113,6 @@ from ..base import (
     SolverInfo,
     WireControl,
     batch_arrays,
-    in_parallel,
 )
 from . import _kernels as K
 from ._plan import Layout, Plan, make_layout, make_plan
@@ -510,8 +511,7 @@ class CosseratModel(Model):
         # RK4 keeps R orthonormal only to its truncation error (error-controlled, so small):
         # report the nearest rotation, one Newton-Schulz step R (3 I - R^T R) / 2 (the error
         # squares: 1e-7 -> 1e-14)
-        gram = np.einsum("nji,njk->nik", raw, raw)
-        rotations = 0.5 * np.einsum("nij,njk->nik", raw, 3.0 * np.eye(3) - gram)
+        rotations = nearest_rotations(raw, steps=1)
         held = control.displaced
         tau = np.where(slack, 0.0, tau)
         shortening = self._straight - wire_lengths

@@ -109,7 +109,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ...design import Catheter
-from ...geometry import arc_poses
+from ...geometry import arc_poses, nearest_rotations
 from ...routing import wire_face_arc_lengths
 from .. import _strategy as S
 from .._assemble import assemble
@@ -524,9 +524,7 @@ class DiskModel(Model):
         m_b = rows[mp["row"], 15:18].copy()
         # RK4 samples inside a gap are orthonormal only to the scheme's order; report the
         # nearest rotations (two Newton-Schulz steps; the disk frames are already projected)
-        for _ in range(2):
-            gram = np.einsum("nji,njk->nik", rotations, rotations)
-            rotations = 0.5 * np.einsum("nij,njk->nik", rotations, 3.0 * np.eye(3) - gram)
+        rotations = nearest_rotations(rotations, steps=2)
         # disk faces: the disk's own (projected) frame, lower faces one thickness down the axis
         face, k = mp["face"], mp["disk"][mp["face"]]
         rotations[face] = R_disk[k]

@@ -15,6 +15,7 @@ from ...design import Catheter
 from ...geometry import bend_vector
 from ...routing import wire_paths as routed_wire_paths
 from .._assemble import assemble
+from .._strategy import Budget, run
 from ..base import (
     Actuation,
     BendTarget,
@@ -26,7 +27,6 @@ from ..base import (
     SolverInfo,
     WireControl,
 )
-from .._strategy import Budget, run
 from ._elastica import (
     _EPS,
     EquivalentBar,

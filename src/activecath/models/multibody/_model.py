@@ -97,6 +97,7 @@ from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation
 
 from ...design import Catheter
+from .._strategy import Budget, BudgetSpent, Outcome, active_set, run
 from ..base import (
     DISPLACEMENT,
     TENSION,
@@ -113,9 +114,8 @@ from ._history import PullHistory, run_pull_history
 from ._layout import ChainLayout, ChainSize, chain_layout, chain_size, dof_for_memory
 from ._obstacles import LumenObstacle, PlaneObstacle, TubeObstacle
 from ._obstacles import is_number as _is_real
-from ._spec import chain_spec, mjcf_text
-from .._strategy import Budget, BudgetSpent, Outcome, active_set, run
 from ._problem import StaticsProblem
+from ._spec import chain_spec, mjcf_text
 from ._statics import Chain, Workspace
 
 __all__ = [
