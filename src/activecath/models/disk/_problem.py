@@ -10,18 +10,77 @@ whether those are usable first guesses. The Newton unknowns for a set of taut he
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
+from ...design import Catheter
+from ...geometry import arc_poses
 from .._strategy import Problem
 from . import _kernels as K
 
-if TYPE_CHECKING:  # pragma: no cover
-    from .model import DiskModel
+__all__ = ["DiskConstants", "DiskProblem", "March"]
 
-__all__ = ["DiskProblem", "March"]
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class DiskConstants:
+    """The disk model's constants that a solve reads (built once by the model, read only):
+    the layout of disks, gaps and wires, stiffnesses, scales and the solver settings."""
+
+    catheter: Catheter
+    gap_len: NDArray[np.float64]  # m, per gap
+    disk_t: NDArray[np.float64]  # m, disk thicknesses
+    coarse_steps: NDArray[np.int64]  # RK4 steps per gap at level 0
+    max_level: int
+    offsets: NDArray[np.float64]  # (n_w, 3) routing offsets, m
+    end_disk: NDArray[np.int64]  # the disk each wire ends on
+    guided: NDArray[np.bool_]
+    free: NDArray[np.float64]  # free length of an unguided wire, m
+    kse: NDArray[np.float64]  # shear, shear, axial stiffness (N)
+    kbt: NDArray[np.float64]  # bending, bending, torsional stiffness (N m^2)
+    inv_ea: NDArray[np.float64]  # 1/EA of each wire, 1/N
+    series: NDArray[np.float64]  # series compliance at the puller, m/N
+    straight: NDArray[np.float64]  # straight wire lengths inside, m
+    lever: float  # catheter length: scales the moment residual to a force, m
+    pull_scale: NDArray[np.float64]  # N/m
+    hole_scale: NDArray[np.float64]  # N/m, unguided wire end-hole residual scale
+    straight_holes: NDArray[np.float64]  # (n_w, 3) end holes of the straight catheter
+    tolerance: float
+    max_iterations: int
+    local_max_iterations: int
+
+    def steps_at(self, level: int) -> NDArray[np.int64]:
+        """RK4 steps of every gap at resolution ``level`` (1 = nominal)."""
+        return self.coarse_steps * (2**level)
+
+
+def arc_tip(c: DiskConstants, tensions: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Tip of the linear-beam constant-curvature shape for these tensions (a first guess
+    of the lever of the tip force): section bend = L_flex sum(tau r dir) / EI."""
+    cat = c.catheter
+    p, R = np.zeros(3), np.eye(3)
+    moments = tensions[:, None] * c.offsets[:, :2]
+    for k, sec in enumerate(cat.sections):
+        through = cat.wire_sections >= k
+        b = moments[through].sum(axis=0) * cat.flexible_lengths[k] / cat.backbone.bending_stiffness
+        theta = float(np.hypot(b[0], b[1]))
+        beta = float(np.arctan2(b[1], b[0]))
+        pl, Rl = arc_poses(theta / sec.length, beta, np.array([sec.length]))
+        p = p + R @ pl[0]
+        R = R @ Rl[0]
+    return p
+
+
+def cc_tension_guess(catheter: Catheter, held, pulls, tensions) -> NDArray[np.float64]:
+    """Tensions of the constant-curvature model for the same control (a first guess)."""
+    from ..constant_curvature import ConstantCurvatureModel
+
+    cc = ConstantCurvatureModel(catheter)  # arc routing: closed form, fast
+    res = cc.solve_batch(displacements=np.where(held, pulls, np.nan)[None],
+                         tensions=np.where(held, np.nan, tensions)[None])
+    t = np.asarray(res.tensions[0], dtype=float)
+    return np.where(np.isfinite(t), t, 0.0)
 
 
 @dataclass(slots=True)
@@ -50,8 +109,8 @@ class DiskProblem(Problem):
     #: the march carries the tangents anyway (they predict the local first guesses)
     free_jacobian = True
 
-    def __init__(self, model: DiskModel, force, moment, tau_fixed, pulls, held, sm, level: int) -> None:
-        self.model = model
+    def __init__(self, constants: DiskConstants, force, moment, tau_fixed, pulls, held, sm, level: int) -> None:
+        self.c = model = constants
         self.force = np.asarray(force, dtype=float)
         self.moment = np.asarray(moment, dtype=float)
         self.tau_fixed = tau_fixed
@@ -60,25 +119,24 @@ class DiskProblem(Problem):
         self.sm = sm
         self.level = level
         self.max_level = model.max_level
-        opts = model.options
-        self.tolerance = opts.tolerance
-        self.max_iterations = opts.max_iterations
-        self.pull_scale = model._pull_scale
+        self.tolerance = model.tolerance
+        self.max_iterations = model.max_iterations
+        self.pull_scale = model.pull_scale
         self.gap_steps = model.steps_at(level)
         self._anchor: March | None = None
-        nw, ng = model.catheter.wire_count, len(model._gap_len)
+        nw, ng = model.catheter.wire_count, len(model.gap_len)
         self._n = (nw, ng)
-        self._unguided = np.flatnonzero(~model._guided)
+        self._unguided = np.flatnonzero(~model.guided)
 
     # --- levels ---------------------------------------------------------------------------------
     def at_level(self, level: int) -> DiskProblem:
         if level == self.level:
             return self
-        return DiskProblem(self.model, self.force, self.moment, self.tau_fixed, self.pulls, self.held,
+        return DiskProblem(self.c, self.force, self.moment, self.tau_fixed, self.pulls, self.held,
                            self.sm, level)
 
     def cost(self, want_jacobian: bool, unknowns: int) -> float:
-        ratio = float(self.gap_steps.sum()) / float(self.model.steps_at(1).sum())
+        ratio = float(self.gap_steps.sum()) / float(self.c.steps_at(1).sum())
         return ratio
 
     # --- vectors ----------------------------------------------------------------------------------
@@ -95,15 +153,15 @@ class DiskProblem(Problem):
                                [1.0 if has_guess else 0.0]])
 
     def cold_guess(self, scale: float) -> NDArray[np.float64]:
-        m = self.model
+        m = self.c
         F, M = self.force * scale, self.moment * scale
         tau_fixed, pulls = self.tau_fixed * scale, self.pulls * scale
         tau = tau_fixed.copy()
         if np.any(self.held):
-            tau[self.held] = m._cc_tension_guess(self.held, pulls, tau_fixed)[self.held]
-        tip = m._arc_tip(tau) if np.any(F != 0.0) else np.array([0.0, 0.0, m.catheter.length])
+            tau[self.held] = cc_tension_guess(m.catheter, self.held, pulls, tau_fixed)[self.held]
+        tip = arc_tip(m, tau) if np.any(F != 0.0) else np.array([0.0, 0.0, m.catheter.length])
         zeta = M + np.cross(tip, F)
-        return self.make_guess(zeta, tau, m._straight_holes, np.zeros((len(m._gap_len), 6)), False)
+        return self.make_guess(zeta, tau, m.straight_holes, np.zeros((len(m.gap_len), 6)), False)
 
     def pack(self, g, taut):
         zeta, tau, q, _, _ = self._split(g)
@@ -143,7 +201,7 @@ class DiskProblem(Problem):
         self._anchor = aux
 
     def evaluate(self, x, g, taut, scale, want_jacobian):
-        m = self.model
+        m = self.c
         nw = m.catheter.wire_count
         zeta_g, tau_g, q_g, y_g, has = self._split(g)
         active = np.flatnonzero(taut)
@@ -173,20 +231,20 @@ class DiskProblem(Problem):
         col_tau[active] = 3 + np.arange(kp)
         col_q[unguided] = 3 + kp + 3 * np.arange(ku)
         out = K.march(
-            x[:3].copy(), self.force * scale, tau, q, m._gap_len, self.gap_steps, m._disk_t, m._offsets,
-            m._end_disk, m._guided, self.sm, m._free, m._kse, m._kbt, col_tau, col_q, -1, ncol, y_gaps,
-            has_guess, m._lever, 0.1 * self.tolerance, m.options.local_max_iterations,
+            x[:3].copy(), self.force * scale, tau, q, m.gap_len, self.gap_steps, m.disk_t, m.offsets,
+            m.end_disk, m.guided, self.sm, m.free, m.kse, m.kbt, col_tau, col_q, -1, ncol, y_gaps,
+            has_guess, m.lever, 0.1 * self.tolerance, m.local_max_iterations,
         )
         (ok, local_res, local_it, p_disk, R_disk, dp_tip, h_end, dh_end, path, dpath, TL, dTL,
          tau_gap, tau_end, dy_gaps) = out
         p_tip = p_disk[-1]
         F = self.force * scale
         r = np.empty(ncol)
-        r[:3] = (x[:3] - self.moment * scale - np.cross(p_tip, F)) / m._lever
+        r[:3] = (x[:3] - self.moment * scale - np.cross(p_tip, F)) / m.lever
         ks = self.pull_scale[active]
-        stretch = TL * m._inv_ea + m._series * tau  # series compliance at the puller's tension
-        r[3:3 + kp] = ks * (m._straight[active] - path[active] + stretch[active] - self.pulls[active] * scale)
-        kh = m._hole_scale[unguided]
+        stretch = TL * m.inv_ea + m.series * tau  # series compliance at the puller's tension
+        r[3:3 + kp] = ks * (m.straight[active] - path[active] + stretch[active] - self.pulls[active] * scale)
+        kh = m.hole_scale[unguided]
         for u, i in enumerate(unguided):
             r[3 + kp + 3 * u:6 + kp + 3 * u] = kh[u] * (q[i] - h_end[i])
         if not ok or not local_res <= self.tolerance:
@@ -197,9 +255,9 @@ class DiskProblem(Problem):
             Fx = np.array([[0.0, -F[2], F[1]], [F[2], 0.0, -F[0]], [-F[1], F[0], 0.0]])
             J[:3] = Fx @ dp_tip
             J[:3, :3] += np.eye(3)
-            J[:3] /= m._lever
-            J[3:3 + kp] = ks[:, None] * (-dpath[active] + dTL[active] * m._inv_ea[active, None])
-            J[3 + np.arange(kp), 3 + np.arange(kp)] += ks * m._series[active]
+            J[:3] /= m.lever
+            J[3:3 + kp] = ks[:, None] * (-dpath[active] + dTL[active] * m.inv_ea[active, None])
+            J[3 + np.arange(kp), 3 + np.arange(kp)] += ks * m.series[active]
             for u, i in enumerate(unguided):
                 rows = slice(3 + kp + 3 * u, 6 + kp + 3 * u)
                 J[rows] = -kh[u] * dh_end[i]
@@ -210,8 +268,8 @@ class DiskProblem(Problem):
         return r, J, aux
 
     def pull_miss(self, aux: Any, g, scale):
-        m = self.model
-        achieved = m._straight - aux.path + aux.TL * m._inv_ea + m._series * aux.tau
+        m = self.c
+        achieved = m.straight - aux.path + aux.TL * m.inv_ea + m.series * aux.tau
         return np.where(self.held, self.pulls * scale - achieved, 0.0)
 
     def tip_pose(self, aux):

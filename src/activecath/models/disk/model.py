@@ -109,7 +109,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ...design import Catheter
-from ...geometry import arc_poses, nearest_rotations
+from ...geometry import nearest_rotations
 from ...routing import wire_face_arc_lengths
 from .. import _strategy as S
 from .._assemble import assemble
@@ -125,7 +125,7 @@ from ..base import (
     WireControl,
 )
 from . import _kernels as K
-from ._problem import DiskProblem
+from ._problem import DiskConstants, DiskProblem
 
 __all__ = ["DiskModel", "DiskOptions", "DiskState", "HysteresisLoop"]
 
@@ -314,11 +314,19 @@ class DiskModel(Model):
             [self._offsets[:, 0], self._offsets[:, 1], spans[self._end_disk, 0]]
         )
         self._faces = [wire_face_arc_lengths(cat, i) for i in range(cat.wire_count)]
+        self._constants = DiskConstants(
+            catheter=cat, gap_len=self._gap_len, disk_t=self._disk_t, coarse_steps=self._coarse_steps,
+            max_level=self.max_level, offsets=self._offsets, end_disk=self._end_disk, guided=self._guided,
+            free=self._free, kse=self._kse, kbt=self._kbt, inv_ea=self._inv_ea, series=self._series,
+            straight=self._straight, lever=self._lever, pull_scale=self._pull_scale,
+            hole_scale=self._hole_scale, straight_holes=self._straight_holes, tolerance=opts.tolerance,
+            max_iterations=opts.max_iterations, local_max_iterations=opts.local_max_iterations,
+        )
 
     # --- layout ----------------------------------------------------------------------------
     def steps_at(self, level: int) -> NDArray[np.int64]:
         """RK4 steps of every gap at resolution ``level`` (1 = nominal)."""
-        return self._coarse_steps * (2**level)
+        return self._coarse_steps * (2**level)  # = DiskConstants.steps_at
 
     def _level(self, level: int) -> dict:
         """Sample arc lengths, sample map and wire rows at ``level`` (built once, then shared)."""
@@ -446,7 +454,7 @@ class DiskModel(Model):
         pulls = np.where(held, control.value, 0.0)
         F = actuation.tip_force.astype(float)
         M = actuation.tip_moment.astype(float)
-        problem = DiskProblem(self, F, M, tau_fixed, pulls, held, sm, 0)
+        problem = DiskProblem(self._constants, F, M, tau_fixed, pulls, held, sm, 0)
         loads = np.concatenate([control.value * (control.mode != 0), control.mode.astype(float), F, M, sm])
         result, warm = S.solve_controlled(
             problem, warm=None if state is None else state.warm, loads=loads,
@@ -483,32 +491,6 @@ class DiskModel(Model):
             },
         )
         return self._shape(aux, out.problem.level, tensions, slack, pulls, held, F, M, info, new_state)
-
-    def _arc_tip(self, tensions: NDArray[np.float64]) -> NDArray[np.float64]:
-        """Tip of the linear-beam constant-curvature shape for these tensions (a first guess
-        of the lever of the tip force): section bend = L_flex sum(tau r dir) / EI."""
-        cat = self.catheter
-        p, R = np.zeros(3), np.eye(3)
-        moments = tensions[:, None] * self._offsets[:, :2]
-        for k, sec in enumerate(cat.sections):
-            through = cat.wire_sections >= k
-            b = moments[through].sum(axis=0) * cat.flexible_lengths[k] / cat.backbone.bending_stiffness
-            theta = float(np.hypot(b[0], b[1]))
-            beta = float(np.arctan2(b[1], b[0]))
-            pl, Rl = arc_poses(theta / sec.length, beta, np.array([sec.length]))
-            p = p + R @ pl[0]
-            R = R @ Rl[0]
-        return p
-
-    def _cc_tension_guess(self, held, pulls, tensions) -> NDArray[np.float64]:
-        """Tensions of the constant-curvature model for the same control (a first guess)."""
-        from ..constant_curvature import ConstantCurvatureModel
-
-        cc = ConstantCurvatureModel(self.catheter)  # arc routing: closed form, fast
-        res = cc.solve_batch(displacements=np.where(held, pulls, np.nan)[None],
-                             tensions=np.where(held, np.nan, tensions)[None])
-        t = np.asarray(res.tensions[0], dtype=float)
-        return np.where(np.isfinite(t), t, 0.0)
 
     # --- output ------------------------------------------------------------------------------
     def _shape(self, mo, level, tensions, slack, pulls, held, F, M, info, state) -> Shape:
