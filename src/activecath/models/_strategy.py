@@ -5,6 +5,8 @@ once, for every iterative model:
 
 - :func:`newton`: the damped Newton of :mod:`._newton` driven from Python;
 - :func:`active_set`: which pull-controlled wires are taut (a wire cannot push);
+- :func:`complementarity`: the same question answered by one projected semismooth Newton on
+  every held wire at once (for problems whose taut set can cycle: ``slack_rule``);
 - :func:`continuation`: the loads ramped from the unloaded catheter when a direct solve fails;
 - :func:`run`: warm start, then cold start, then continuation — a warm start never does worse
   than a cold one;

@@ -1,4 +1,5 @@
-"""One solve's state and the static solvers of the multibody model.
+"""One solve's state of the multibody model: its MuJoCo data, the force balance at rest and the
+damped dynamics that settle it.
 
 MuJoCo's split (STYLE.md): the compiled ``MjModel`` is built once and shared; everything one
 computation touches lives in an ``MjData`` and, here, in a :class:`Workspace` made per solve.
