@@ -198,3 +198,80 @@ def test_sweep_predictor_is_exact_on_lines_and_refuses_off_line_points():
                        history=((pts[2], g(pts[2])), (pts[1], g(pts[1])), (pts[0], g(pts[0]))))
     np.testing.assert_allclose(S.predict(warm, np.array([3.0, 6.0])), g(np.array([3.0])), rtol=1e-12)
     assert S.predict(warm, np.array([3.0, 5.0])) is None  # off the sweep's line
+
+
+# --- complementarity (slack wires at once) --------------------------------------------------------
+class _LCPWires(S.Problem):
+    """Wires whose achieved pull is ``s0 + M t`` (M symmetric positive definite, strongly
+    coupled: antagonistic wires), commanded pulls D: the slack-wire conditions are the linear
+    complementarity problem ``t >= 0, w = s0 - D + M t >= 0, t w = 0`` (unique for a P-matrix)."""
+
+    slack_rule = "complementarity"
+
+    def __init__(self, M, q):
+        self.M, self.q = M, q
+        n = len(q)
+        self.held = np.ones(n, dtype=bool)
+        self.pull_scale = np.ones(n)
+        self.tolerance = 1e-13
+        self.max_iterations = 60
+
+    def cold_guess(self, scale):
+        return np.zeros(len(self.q))
+
+    def pack(self, g, taut):
+        return g[taut].copy()
+
+    def unpack(self, x, taut, g, aux):
+        out = np.zeros_like(g)
+        out[taut] = x
+        return out
+
+    def tension_slots(self, taut):
+        return np.arange(int(taut.sum()))
+
+    def tensions(self, g, taut, scale):
+        return np.where(taut, g, 0.0)
+
+    def evaluate(self, x, g, taut, scale, want_jacobian):
+        t = np.zeros(len(self.q))
+        t[taut] = x
+        w = self.q * scale + self.M @ t
+        return w[taut], (self.M[np.ix_(taut, taut)] if want_jacobian else None), w
+
+    def pull_miss(self, aux, g, scale):
+        return -aux
+
+
+def _lcp_by_enumeration(M, q):
+    """The LCP's solution by trying every set of taut wires (independent of any Newton)."""
+    n = len(q)
+    for mask in range(2**n):
+        S_ = np.array([(mask >> i) & 1 == 1 for i in range(n)])
+        t = np.zeros(n)
+        if S_.any():
+            t[S_] = np.linalg.solve(M[np.ix_(S_, S_)], -q[S_])
+        w = q + M @ t
+        if np.all(t >= -1e-12) and np.all(w >= -1e-12):
+            return t
+    raise AssertionError("no solution (M not a P-matrix)")
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_complementarity_solves_antagonistic_wires_as_the_enumerated_lcp(seed):
+    # four wires in two antagonistic pairs (off-diagonal coupling -0.95 of the diagonal):
+    # pulling both of a pair is nearly singular (in the nonlinear large_deflection model this
+    # is where an active set of taut wires cycled); the reference is the enumerated LCP
+    rng = np.random.default_rng(seed)
+    B = np.array([[1.0, -0.95, 0.02, 0.0], [-0.95, 1.0, 0.0, 0.02], [0.02, 0.0, 1.0, -0.95],
+                  [0.0, 0.02, -0.95, 1.0]])
+    M = B + 1e-3 * np.eye(4)
+    assert np.linalg.eigvalsh(M).min() > 0  # positive definite: the LCP has one solution
+    q = rng.uniform(-1.0, 1.0, 4)
+    problem = _LCPWires(M, q)
+    out = S.active_set(problem, problem.cold_guess(1.0), problem.held.copy())
+    expected = _lcp_by_enumeration(M, q)
+    assert out.ok, out.reason
+    t = problem.tensions(out.g, out.taut, 1.0)
+    np.testing.assert_allclose(t, expected, atol=1e-9)
+    assert np.all(t >= 0.0) and np.array_equal(out.taut, expected > 0.0)
