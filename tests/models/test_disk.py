@@ -275,7 +275,7 @@ def test_jacobian_is_exact():
     cat = replace(cat, wires=(cat.wires[0], replace(cat.wires[1], guided=False), cat.wires[2]))
     model = DiskModel(cat)
     held = np.array([True, True, False])
-    pb = DiskProblem(model, np.array([0.05, -0.1, 0.02]), np.array([1e-4, 2e-4, -1e-4]),
+    pb = DiskProblem(model._constants, np.array([0.05, -0.1, 0.02]), np.array([1e-4, 2e-4, -1e-4]),
                      np.array([0.0, 0.0, 1.0]), np.array([5e-4, 3e-4, 0.0]), held,
                      np.array([0.2, -0.2, 0.0]), 1)
     q = model._straight_holes.copy()
