@@ -829,7 +829,7 @@ def test_statics_tensions_match_mujocos_actuators(model, liu2020):
     m = model._configured_copy(control, act, statics=True)
     d = mujoco.MjData(m)
     d.ctrl[:] = np.where(control.mode != 0, control.value, 0.0)
-    mine = Workspace(model, m, d, control, act, contacts=True)
+    mine = Workspace(model._chain, m, d, control, act, contacts=True)
     theirs, _ = mine.balance(q, np.zeros(0))
     np.testing.assert_allclose(ours, theirs, rtol=1e-10, atol=1e-12 * np.max(np.abs(theirs)))
     np.testing.assert_allclose(tensions, mine.tensions, rtol=1e-12)
