@@ -36,7 +36,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from ..geometry import rotation_vectors_between
+from ..design.geometry import rotation_vectors_between
 
 __all__ = ["check", "discrete_turning", "non_finite_fields", "strain_warnings", "warnings_for"]
 
@@ -66,7 +66,7 @@ def discrete_turning(rotations: NDArray[np.float64]) -> NDArray[np.float64]:
 
     ``rotvec(R_k^T R_{k+1})`` for k = 0 .. n-2, shape (n-1, 3): the curvature vector times the
     interval's length, exact for any angle below pi (the rotation log map,
-    :func:`...geometry.rotation_vectors_between`).
+    :func:`..design.geometry.rotation_vectors_between`).
     """
     return rotation_vectors_between(rotations)
 

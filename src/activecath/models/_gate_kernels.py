@@ -12,7 +12,7 @@ import math
 import numpy as np
 from numba import njit
 
-from .._geometry_kernels import relative_rotation_vector as _rotvec  # the rotation log map
+from ..design.rotation_kernels import relative_rotation_vector as _rotvec  # the rotation log map
 
 __all__ = ["CHECK_FOLD", "CHECK_LENGTH", "CHECK_NONFINITE", "CHECK_ROTATION", "CHECK_SHORT_WIRE",
            "CHECK_WIRE_LENGTH", "clash", "plausibility", "turning_summary"]

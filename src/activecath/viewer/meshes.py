@@ -17,7 +17,7 @@ from functools import lru_cache
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..geometry import rotation_minimizing_frames
+from ..design.geometry import rotation_minimizing_frames
 
 __all__ = [
     "disk_mesh",
@@ -77,7 +77,7 @@ def tube_faces(n_rings: int, sides: int = TUBE_SIDES, capped: bool = True) -> ND
 
 def transport_frames(points: ArrayLike) -> NDArray[np.float64]:
     """Rotation-minimising frames along a polyline (double reflection, Wang et al. 2008:
-    :func:`activecath.geometry.rotation_minimizing_frames`), with vertex tangents the mean of
+    :func:`activecath.design.geometry.rotation_minimizing_frames`), with vertex tangents the mean of
     the adjacent segment directions.
 
     Parameters

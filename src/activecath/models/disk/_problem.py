@@ -15,8 +15,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ...design import Catheter
-from ...geometry import arc_poses
+from ...design.catheter import Catheter
+from ...design.geometry import arc_poses
 from .._strategy import Problem
 from . import _kernels as K
 

@@ -96,8 +96,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation
 
-from ...design import Catheter
-from .._strategy import Budget, BudgetSpent, Outcome, active_set, run
+from ...design.catheter import Catheter
 from ..base import (
     DISPLACEMENT,
     TENSION,
@@ -114,7 +113,7 @@ from ._history import PullHistory, run_pull_history
 from ._layout import ChainLayout, ChainSize, chain_layout, chain_size, dof_for_memory
 from ._obstacles import LumenObstacle, PlaneObstacle, TubeObstacle
 from ._obstacles import is_number as _is_real
-from ._problem import StaticsProblem
+from ._problem import polish, solve_statics
 from ._spec import chain_spec, mjcf_text
 from ._statics import Chain, Workspace
 
@@ -536,8 +535,10 @@ class MultibodyModel(Model):
         corrections = 0
         continuation_steps = active_rounds = 0
         if self._solver == "newton":
-            q, iterations, settled, continuation_steps, active_rounds = self._statics(ws, q, tensions_guess,
-                                                                                      initial_guess is not None)
+            q, iterations, settled, continuation_steps, active_rounds = solve_statics(
+                ws, q, tensions_guess, initial_guess is not None, force_tolerance=self._force_tol,
+                stroke_tolerance=opts.stroke_tolerance, max_iterations=opts.max_iterations,
+                max_jacobians=opts.max_jacobians)
         else:
             q, iterations, corrections = self._settle_with_servo(ws, q)
         F, _ = ws.balance(q, ws.tensions[ws.taut])
@@ -604,51 +605,6 @@ class MultibodyModel(Model):
         shape.state.update(ctrl=ws.ctrl.copy(), mode=control.mode.copy())
         return shape
 
-    def _statics(self, ws: Workspace, q: NDArray[np.float64], tensions_guess: NDArray[np.float64] | None,
-                 warm: bool) -> tuple[NDArray[np.float64], int, bool, int, int]:
-        """The statics through the shared strategy: from the warm start (its coordinates, and its
-        tensions or the linearized chain's), else cold, else by load continuation; the data is
-        left at the result. Returns (q, iterations, settled, continuation steps, active-set
-        rounds); ``ws.taut``/``ws.tensions`` hold the result's taut set and tensions."""
-        opts = self.options
-        problem = StaticsProblem(ws, ws.held, self._force_tol, opts.stroke_tolerance, opts.max_iterations)
-        start = None
-        if warm:
-            tau0 = tensions_guess if tensions_guess is not None else problem.linear_guess()
-            g0 = problem.guess(q, np.where(ws.held, tau0, 0.0))
-            start = (g0, ws.held & (tau0 > 0), None)
-        # a warm and a cold attempt each get the budget the model had for one solve
-        ws.max_jacobians = opts.max_jacobians * (2 if warm else 1)
-        budget = Budget(float(ws.max_jacobians))
-        out = run(problem, warm=start, budget=budget, warm_label="warm start")
-        settled = "cycles" not in out.reason
-        return self._leave(ws, problem, out), out.iterations, settled, out.continuation_steps, out.active_rounds
-
-    @staticmethod
-    def _leave(ws: Workspace, problem: StaticsProblem, out: Outcome) -> NDArray[np.float64]:
-        """Put the workspace at the outcome (its taut set, tensions and coordinates)."""
-        nq = ws.m.nq
-        q = out.g[:nq].copy() if out.aux is None else out.aux.q.copy()
-        ws.taut = out.taut.copy()
-        ws.scale = 1.0
-        tau = problem.tensions(out.g, out.taut, 1.0)
-        ws.balance(q, tau[ws.taut])
-        if out.ok:
-            ws.tensions = np.where(ws.taut, np.maximum(ws.tensions, 0.0), ws.tensions)
-        return q
-
-    def _polish(self, ws: Workspace, q: NDArray[np.float64]) -> tuple[NDArray[np.float64], int]:
-        """Newton (the strategy's) on the balance at rest with contacts, from ``q``."""
-        problem = StaticsProblem(ws, np.zeros_like(ws.held), self._force_tol, self.options.stroke_tolerance,
-                                 self.options.max_iterations)
-        g = problem.guess(q, np.zeros(len(ws.held)))
-        try:
-            out = active_set(problem, g, problem.held, budget=Budget(float(ws.max_jacobians - ws.jacobians)))
-        except BudgetSpent:
-            return q, 0
-        q_out = out.aux.q.copy() if out.aux is not None else q
-        return q_out, out.iterations
-
     def _settle_with_servo(self, ws: Workspace, q: NDArray[np.float64]) -> tuple[NDArray[np.float64], int, int]:
         """The settle solver (obstacles): damped dynamics with the pull servos, polished by
         Newton on the balance at rest; the servo set points are corrected for the stroke the
@@ -664,7 +620,9 @@ class MultibodyModel(Model):
             if res > self._force_tol and not ws.unstable:
                 # Contacts that chatter or creep (frictionless ones especially) settle slowly:
                 # finish with Newton on the balance at rest, contacts included.
-                q_polish, it_polish = self._polish(ws, q)
+                q_polish, it_polish = polish(ws, q, force_tolerance=self._force_tol,
+                                             stroke_tolerance=opts.stroke_tolerance,
+                                             max_iterations=opts.max_iterations)
                 it += it_polish
                 F_polish, _ = ws.balance(q_polish, np.zeros(0))
                 if float(np.max(np.abs(F_polish))) < res:

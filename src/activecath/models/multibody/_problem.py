@@ -19,10 +19,10 @@ import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
-from .._strategy import Problem
+from .._strategy import Budget, BudgetSpent, Outcome, Problem, active_set, run
 from ._statics import Workspace
 
-__all__ = ["Evaluation", "StaticsProblem"]
+__all__ = ["Evaluation", "StaticsProblem", "polish", "solve_statics"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -148,3 +148,48 @@ class StaticsProblem(Problem):
     def pull_miss(self, aux: Evaluation, g, scale):
         achieved = self.ws.shortening(aux.ten_length) + self.ws.compliance * aux.tensions
         return np.where(self.held, self._pulls * scale - achieved, 0.0)
+
+
+def solve_statics(ws: Workspace, q: NDArray[np.float64], tensions_guess: NDArray[np.float64] | None, warm: bool, *,
+                  force_tolerance: float, stroke_tolerance: float, max_iterations: int,
+                  max_jacobians: int) -> tuple[NDArray[np.float64], int, bool, int, int]:
+    """The statics through the shared strategy: from the warm start (its coordinates ``q``, and
+    its tensions or the linearized chain's), else cold, else by load continuation; the data is
+    left at the result. Returns (q, iterations, settled, continuation steps, active-set rounds);
+    ``ws.taut``/``ws.tensions`` hold the result's taut set and tensions."""
+    problem = StaticsProblem(ws, ws.held, force_tolerance, stroke_tolerance, max_iterations)
+    start = None
+    if warm:
+        tau0 = tensions_guess if tensions_guess is not None else problem.linear_guess()
+        g0 = problem.guess(q, np.where(ws.held, tau0, 0.0))
+        start = (g0, ws.held & (tau0 > 0), None)
+    # a warm and a cold attempt each get the budget the model had for one solve
+    ws.max_jacobians = max_jacobians * (2 if warm else 1)
+    out = run(problem, warm=start, budget=Budget(float(ws.max_jacobians)), warm_label="warm start")
+    settled = "cycles" not in out.reason
+    return _leave(ws, problem, out), out.iterations, settled, out.continuation_steps, out.active_rounds
+
+
+def _leave(ws: Workspace, problem: StaticsProblem, out: Outcome) -> NDArray[np.float64]:
+    """Put the workspace at the outcome (its taut set, tensions and coordinates)."""
+    q = out.g[:ws.m.nq].copy() if out.aux is None else out.aux.q.copy()
+    ws.taut = out.taut.copy()
+    ws.scale = 1.0
+    tau = problem.tensions(out.g, out.taut, 1.0)
+    ws.balance(q, tau[ws.taut])
+    if out.ok:
+        ws.tensions = np.where(ws.taut, np.maximum(ws.tensions, 0.0), ws.tensions)
+    return q
+
+
+def polish(ws: Workspace, q: NDArray[np.float64], *, force_tolerance: float, stroke_tolerance: float,
+           max_iterations: int) -> tuple[NDArray[np.float64], int]:
+    """The strategy's Newton on the balance at rest with contacts (the settle solver's finish),
+    from ``q``, within the Jacobians left of the budget; returns (q, iterations)."""
+    problem = StaticsProblem(ws, np.zeros_like(ws.held), force_tolerance, stroke_tolerance, max_iterations)
+    g = problem.guess(q, np.zeros(len(ws.held)))
+    try:
+        out = active_set(problem, g, problem.held, budget=Budget(float(ws.max_jacobians - ws.jacobians)))
+    except BudgetSpent:
+        return q, 0
+    return (out.aux.q.copy() if out.aux is not None else q), out.iterations
