@@ -56,42 +56,53 @@ def solve(problem: Any, g: NDArray[np.float64], scale: float, budget: Any) -> Re
     between sets (antagonistic wires pulled together).
 
     The iteration is a projected Newton method: the step solves ``J_phi dx = -phi`` in the
-    least-squares sense (where two wires pull against each other the system is near singular
-    and the minimum-norm step is the useful one); the trial point ``P(x + alpha dx)`` is projected
+    least-squares sense (where two wires pull against each other the system is near singular and
+    the minimum-norm step is the useful one); the trial point ``P(x + alpha dx)`` is projected
     onto ``tau >= 0`` (a wire cannot push, and the roots are unchanged since ``phi = 0`` forces
-    ``tau >= 0``), so the model never sees a negative tension; ``alpha`` halves until the
-    Armijo condition ``|phi_new|^2 <= (1 - 1e-4 alpha) |phi|^2`` holds. The Jacobian is the
-    problem's exact one at every iterate (asked for with the full step, which is the one
-    taken near the solution). At the solution a tension within ``tolerance`` of zero is a
-    slack wire, exactly zero. ``budget`` (a :class:`._strategy.Budget` or None) is charged
-    ``problem.cost`` per evaluation.
+    ``tau >= 0``), so the model never sees a negative tension; ``alpha`` halves until the Armijo
+    condition ``|phi_new|^2 <= (1 - 1e-4 alpha) |phi|^2`` holds. The Jacobian is the problem's
+    at every iterate not yet converged (:meth:`._strategy.Problem.jacobian_at`). At the solution
+    a tension within ``tolerance`` of zero is a slack wire, exactly zero. ``budget`` (a
+    :class:`._strategy.Budget` or None) is charged ``problem.cost`` per evaluation.
     """
     held = problem.held
     taut = held.copy()
     slots = problem.tension_slots(taut)
     n_eval = n_jac = 0
 
-    def evaluate(x, want):
-        nonlocal n_eval, n_jac
+    def evaluate(x):
+        nonlocal n_eval
         if budget is not None:
-            budget.charge(problem.cost(want, len(x)))
+            budget.charge(problem.cost(False, len(x)))
         n_eval += 1
-        n_jac += bool(want)
-        r, J, aux = problem.evaluate(x, g, taut, scale, want)
-        phi = np.array(r, dtype=np.float64)
-        fb, da, db = fischer_burmeister(x[slots], phi[slots])
-        phi[slots] = fb
-        if J is not None:
-            J = np.array(J, dtype=np.float64)
-            J[slots] *= db[:, None]
-            J[slots, slots] += da
-        return phi, J, aux
+        r, _, aux = problem.evaluate(x, g, taut, scale, False)
+        r = np.array(r, dtype=np.float64)
+        phi = r.copy()
+        phi[slots] = fischer_burmeister(x[slots], r[slots])[0]
+        return phi, r, aux
+
+    def jacobian(x, r, aux):
+        """d phi / d x at an evaluated point: the problem's Jacobian, its tension rows mixed by
+        the Fischer–Burmeister derivatives."""
+        nonlocal n_jac
+        if budget is not None:
+            budget.charge(problem.cost(True, len(x)) - problem.cost(False, len(x)))
+        n_jac += 1
+        J = problem.jacobian_at(x, g, taut, scale, aux)
+        if J is None:
+            return None
+        J = np.array(J, dtype=np.float64)
+        _, da, db = fischer_burmeister(x[slots], r[slots])
+        J[slots] *= db[:, None]
+        J[slots, slots] += da
+        return J
 
     x = problem.pack(g, taut)
     x[slots] = np.maximum(x[slots], 0.0)
     problem.begin(g)
-    phi, J, aux = evaluate(x, True)
+    phi, r, aux = evaluate(x)
     problem.accept(aux)
+    J = None
     iterations = 0
     ok = False
     why = ""
@@ -106,7 +117,8 @@ def solve(problem: Any, g: NDArray[np.float64], scale: float, budget: Any) -> Re
         if iterations == problem.max_iterations:
             why = f"no convergence in {problem.max_iterations} Newton iterations"
             break
-        if J is None:
+        J = jacobian(x, r, aux)
+        if J is None or not np.all(np.isfinite(J)):
             why = "the Jacobian could not be evaluated"
             break
         iterations += 1
@@ -116,7 +128,7 @@ def solve(problem: Any, g: NDArray[np.float64], scale: float, budget: Any) -> Re
         while alpha > 1e-10:
             xn = x + alpha * step
             xn[slots] = np.maximum(xn[slots], 0.0)
-            phin, Jn, auxn = evaluate(xn, alpha == 1.0)
+            phin, rn, auxn = evaluate(xn)
             mn = float(phin @ phin)
             if mn <= (1.0 - 1e-4 * alpha) * merit or mn < 1e-40:  # NaN compares False: halve
                 accepted = True
@@ -125,16 +137,15 @@ def solve(problem: Any, g: NDArray[np.float64], scale: float, budget: Any) -> Re
         if not accepted:
             why = "the line search failed (the pulls cannot be met)"
             break
-        x, phi, aux = xn, phin, auxn
+        x, phi, r, aux = xn, phin, rn, auxn
         problem.accept(aux)
-        J = Jn if Jn is not None else evaluate(x, True)[1]
     residual = float(np.max(np.abs(phi), initial=0.0))
     if ok:
         zero = x[slots] <= problem.tolerance  # slack: a round-off tension is exactly 0
         if np.any(zero & (x[slots] != 0.0)):
             x = x.copy()
             x[slots] = np.where(zero, 0.0, x[slots])
-            _, _, aux = evaluate(x, False)
+            _, _, aux = evaluate(x)
     g_out = problem.unpack(x, taut, g, aux) if aux is not None else g
     out_taut = held & (problem.tensions(g_out, taut, scale) > 0.0)
     return Result(ok, "converged" if ok else why, g_out, out_taut, x, aux, J, residual, iterations, n_eval, n_jac)

@@ -16,8 +16,7 @@ once, for every iterative model:
   warm starts).
 
 Everything a solve touches lives in the objects it creates (a :class:`Problem` per solve, a
-:class:`Budget`, the Newton workspace), never on the model, so one model can serve many
-threads.
+:class:`Budget`, the Newton workspace), never on the model, so one model serves many threads.
 
 The problem's vectors
 ---------------------
@@ -159,7 +158,6 @@ class Problem(ABC):
     def tip_pose(self, aux: Any) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Tip position (3,) and rotation (3, 3) of an evaluation (for error control)."""
         raise NotImplementedError
-
     def begin(self, g: NDArray[np.float64]) -> None:
         """A Newton solve starts from the guess ``g`` (default: nothing kept between solves)."""
         return None
@@ -167,6 +165,10 @@ class Problem(ABC):
     def accept(self, aux: Any) -> None:
         """An evaluation became Newton's current iterate (default: nothing kept)."""
         return None
+
+    def jacobian_at(self, x, g, taut, scale: float, aux: Any) -> NDArray[np.float64] | None:
+        """The Jacobian at a point already evaluated (``aux``); default: evaluate it again."""
+        return self.evaluate(x, g, taut, scale, True)[1]
 
     def set_tensions(self, g: NDArray[np.float64], wires: NDArray[np.bool_],
                      values: NDArray[np.float64]) -> NDArray[np.float64]:

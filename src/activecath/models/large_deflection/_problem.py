@@ -111,28 +111,35 @@ class PullProblem(Problem):
 
     def evaluate(self, x, g, taut, scale, want_jacobian):
         ev = self._map(x, taut, scale)
-        n = len(x)
         if ev.bars is None:
-            return np.full(n, np.nan), None, ev
-        gap = self._gap(ev, taut, scale)
+            return np.full(len(x), np.nan), None, ev
+        r = self.pull_scale[taut] * self._gap(ev, taut, scale)
+        return r, (self.jacobian_at(x, g, taut, scale, ev) if want_jacobian else None), ev
+
+    def jacobian_at(self, x, g, taut, scale, aux):
+        """Forward differences of the forward map about the evaluated point (one brentq per bar
+        and column), backward where a forward step passes the load limit."""
+        if aux.bars is None:
+            return None
+        n = len(x)
+        gap = self._gap(aux, taut, scale)
         ks = self.pull_scale[taut]
-        J = None
-        if want_jacobian:
-            # forward differences of the forward map (one brentq per bar and column)
-            J = np.empty((n, n))
-            for j in range(n):
-                h = 1e-7 * max(float(x[j]), 1e-2)
-                xp = x.copy()
-                xp[j] += h
+        J = np.empty((n, n))
+        for j in range(n):
+            h = 1e-7 * max(float(x[j]), 1e-2)
+            xp = x.copy()
+            xp[j] += h
+            evp = self._map(xp, taut, scale)
+            if evp.bars is None:  # at the load limit: difference backward instead
+                xp[j] = max(x[j] - h, 0.0)
+                h = xp[j] - x[j]
+                if h == 0.0:
+                    return None
                 evp = self._map(xp, taut, scale)
-                if evp.bars is None:  # at the load limit: difference backward instead
-                    xp[j] = max(x[j] - h, 0.0)
-                    h = xp[j] - x[j]
-                    evp = self._map(xp, taut, scale) if h != 0.0 else evp
-                    if evp.bars is None:
-                        return np.full(n, np.nan), None, ev
-                J[:, j] = ks * (self._gap(evp, taut, scale) - gap) / h
-        return ks * gap, J, ev
+                if evp.bars is None:
+                    return None
+            J[:, j] = ks * (self._gap(evp, taut, scale) - gap) / h
+        return J
 
     def cost(self, want_jacobian: bool, unknowns: int) -> float:
         return 1.0 + (unknowns if want_jacobian else 0.0)
