@@ -5,6 +5,7 @@ once, for every iterative model:
 
 - :func:`newton`: the damped Newton of :mod:`._newton` driven from Python;
 - :func:`active_set`: which pull-controlled wires are taut (a wire cannot push);
+- :func:`complementarity`: the same, every held wire at once (:mod:`._complementarity`);
 - :func:`continuation`: the loads ramped from the unloaded catheter when a direct solve fails;
 - :func:`run`: warm start, then cold start, then continuation — a warm start never does worse
   than a cold one;
@@ -15,8 +16,7 @@ once, for every iterative model:
   warm starts).
 
 Everything a solve touches lives in the objects it creates (a :class:`Problem` per solve, a
-:class:`Budget`, the Newton workspace), never on the model, so one model can serve many
-threads.
+:class:`Budget`, the Newton workspace), never on the model, so one model serves many threads.
 
 The problem's vectors
 ---------------------
@@ -38,6 +38,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from . import _complementarity
 from . import _newton as NK
 
 __all__ = [
@@ -47,6 +48,7 @@ __all__ = [
     "Problem",
     "WarmState",
     "active_set",
+    "complementarity",
     "continuation",
     "newton",
     "predict",
@@ -111,6 +113,13 @@ class Problem(ABC):
     level: int = 0
     max_level: int = 0
     free_jacobian: bool = False
+    #: the Jacobian costs many residuals: Broyden's update from the first step (:mod:`._newton`)
+    costly_jacobian: bool = False
+    #: Newton iterations per solve of one taut set
+    max_iterations: int = 30
+    #: ``"active_set"`` (taut/slack rounds) or ``"complementarity"`` (every held wire at once,
+    #: where a taut set can cycle: antagonistic wires pulled together)
+    slack_rule: str = "active_set"
 
     @abstractmethod
     def cold_guess(self, scale: float) -> NDArray[np.float64]:
@@ -149,6 +158,27 @@ class Problem(ABC):
     def tip_pose(self, aux: Any) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Tip position (3,) and rotation (3, 3) of an evaluation (for error control)."""
         raise NotImplementedError
+    def begin(self, g: NDArray[np.float64]) -> None:
+        """A Newton solve starts from the guess ``g`` (default: nothing kept between solves)."""
+        return None
+
+    def accept(self, aux: Any) -> None:
+        """An evaluation became Newton's current iterate (default: nothing kept)."""
+        return None
+
+    def jacobian_at(self, x, g, taut, scale: float, aux: Any) -> NDArray[np.float64] | None:
+        """The Jacobian at a point already evaluated (``aux``); default: evaluate it again."""
+        return self.evaluate(x, g, taut, scale, True)[1]
+
+    def set_tensions(self, g: NDArray[np.float64], wires: NDArray[np.bool_],
+                     values: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The guess ``g`` with the tensions of ``wires`` set to ``values`` (default: unchanged)."""
+        return g
+
+    def tension_slots(self, taut: NDArray[np.bool_]) -> NDArray[np.int64]:
+        """Indices in the unknowns (and residual rows) of the taut held wires' tensions; that row
+        is ``pull_scale * (achieved - commanded pull)`` (for ``slack_rule = "complementarity"``)."""
+        raise NotImplementedError
 
     def retension_guess(self, miss: NDArray[np.float64]) -> NDArray[np.float64]:
         """Tension to start a slack wire that must become taut again: the linear-beam tension
@@ -181,6 +211,7 @@ def newton(
     cost: Callable[[bool], float] | None = None,
     on_accept: Callable[[Any], None] | None = None,
     free_jacobian: bool = False,
+    costly_jacobian: bool = False,
 ) -> NewtonResult:
     """Damped Newton on ``evaluate(x, want_jacobian) -> (r, J or None, aux)`` (:mod:`._newton`).
 
@@ -193,7 +224,8 @@ def newton(
     n = x0.shape[0]
     x, xt, dx, r, J, fs, ist = NK.new_workspace(n)
     J0a = _NO_J if J0 is None or J0.shape != (n, n) else np.ascontiguousarray(J0)
-    want = NK.begin(x0, J0a, near, tolerance, max_iterations, x, xt, dx, r, J, fs, ist, free_jacobian)
+    want = NK.begin(x0, J0a, near, tolerance, max_iterations, x, xt, dx, r, J, fs, ist, free_jacobian,
+                    costly_jacobian)
     aux = None
     dummy = np.zeros((n, n))
     while True:
@@ -238,22 +270,16 @@ class Outcome:
 
 def _solve_set(problem: Problem, g, taut, scale, J0, near, budget) -> tuple[NewtonResult, NDArray[np.float64]]:
     x0 = problem.pack(g, taut)
-    begin = getattr(problem, "begin", None)
-    if begin is not None:
-        begin(g)
+    problem.begin(g)
     result = newton(
         lambda x, want: problem.evaluate(x, g, taut, scale, want), x0,
-        tolerance=problem.tolerance, max_iterations=_max_iterations(problem), J0=J0, near=near,
+        tolerance=problem.tolerance, max_iterations=problem.max_iterations, J0=J0, near=near,
         budget=budget, cost=lambda want: problem.cost(want, len(x0)),
-        on_accept=getattr(problem, "accept", None),
-        free_jacobian=bool(getattr(problem, "free_jacobian", False)),
+        on_accept=problem.accept, free_jacobian=problem.free_jacobian,
+        costly_jacobian=problem.costly_jacobian,
     )
     g_out = problem.unpack(result.x, taut, g, result.aux) if result.aux is not None else g
     return result, g_out
-
-
-def _max_iterations(problem: Problem) -> int:
-    return int(getattr(problem, "max_iterations", 30))
 
 
 def active_set(problem: Problem, g, taut, *, scale: float = 1.0, J0=None, near: bool = False,
@@ -266,6 +292,8 @@ def active_set(problem: Problem, g, taut, *, scale: float = 1.0, J0=None, near: 
     linear-beam tension for the missing pull. A set seen before means it cycles (several
     equilibria): reported as a failure, for :func:`continuation` to follow the loading path.
     """
+    if problem.slack_rule == "complementarity":
+        return complementarity(problem, g, scale=scale, J0=J0, near=near, budget=budget)
     held = problem.held
     taut = np.array(taut, dtype=bool) & held
     seen: set[bytes] = set()
@@ -314,7 +342,7 @@ def active_set(problem: Problem, g, taut, *, scale: float = 1.0, J0=None, near: 
         needs = held & ~taut & (miss > problem.tolerance / problem.pull_scale)
         if np.any(needs):
             taut = taut | needs
-            g = _with_tensions(problem, g, needs, problem.retension_guess(miss))
+            g = problem.set_tensions(g, needs, problem.retension_guess(miss))
             J0, near = None, False
             continue
         break
@@ -322,9 +350,13 @@ def active_set(problem: Problem, g, taut, *, scale: float = 1.0, J0=None, near: 
                    iterations, evaluations, 0, rounds, jacobians=jacobians)
 
 
-def _with_tensions(problem: Problem, g, wires, values):
-    setter = getattr(problem, "set_tensions", None)
-    return g if setter is None else setter(g, wires, values)
+def complementarity(problem: Problem, g, *, scale: float = 1.0, J0=None, near: bool = False,
+                    budget: Budget | None = None) -> Outcome:
+    """Every held wire taut or slack at once (:func:`._complementarity.solve`; no ``J0``/``near``)."""
+    r = _complementarity.solve(problem, g, scale, budget)
+    return Outcome(r.ok, "converged" if r.ok else r.reason, problem, r.g, r.taut, r.x, r.aux,
+                   _NO_J if r.jacobian is None else r.jacobian, r.residual, r.iterations, r.evaluations, 0, 1,
+                   jacobians=r.jacobians)
 
 
 def continuation(problem: Problem, *, budget: Budget | None = None, max_steps: int = 64,

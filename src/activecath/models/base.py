@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from ._assemble import curvatures_from_frames as discrete_curvatures
 from ._assemble import section_bends
-from ._parallel import in_parallel
+from ._threads import in_parallel
 from .actuation import DISPLACEMENT, FREE, TENSION, Actuation, BendTarget, WireControl, WireFriction
 from .batch import BatchResult, LazyRows, batch_actuations, batch_arrays
 from .errors import ConvergenceError, ModelInputError, ModelUnavailableError, numerical_failure

@@ -24,7 +24,7 @@ from numpy.typing import ArrayLike, NDArray
 from ..design.catheter import Catheter
 from . import _gate
 from ._derivatives import finite_difference_compliance, finite_difference_jacobian
-from ._parallel import in_parallel
+from ._threads import in_parallel
 from .actuation import Actuation, BendTarget, WireControl
 from .batch import BatchResult, batch_actuations
 from .errors import ConvergenceError, ModelInputError, numerical_failure

@@ -36,11 +36,13 @@ the puller, which is the geometric shortening of the wire's path plus its own st
 The quasi-static solve (:mod:`._statics`) is a damped Newton root find of the generalized force
 balance at rest ``qfrc_passive - J_L^T tau + J_tip^T (f, m) + M J_com^T g = 0`` (``J_L`` the
 tendon Jacobians) together with the stroke of every taut pulled wire,
-``(L0 - L) + tau L_wire/EA = pull``, whose tension is an unknown. The Jacobian is finite
-differences in the joint coordinates (positions updated with ``mj_integratePos``; the factored
-Jacobian is reused while it contracts) and exact in the tensions. Which pulled wires are taut
-comes from the linearized chain (a cold start) or the warm start, then an active set; a Newton
-that stalls falls back on load continuation, all within a work budget (``max_jacobians``). The
+``(L0 - L) + tau L_wire/EA = pull``, whose tension is an unknown. It is solved by the
+shared strategy (:mod:`.._strategy`, the problem in :mod:`._problem`): the Jacobian is finite
+differences in the joint coordinates (positions updated with ``mj_integratePos``; carried by
+Broyden's update while the steps contract, since each one costs a force evaluation per degree
+of freedom) and exact in the tensions. Which pulled wires are taut comes from the linearized
+chain (a cold start) or the warm start, then the strategy's active set; a failed Newton falls
+back on a cold start and load continuation, all within a work budget (``max_jacobians``). The
 force tolerance ``force_tolerance`` is in N·m (every degree of freedom is rotational, so the
 residual is a joint torque). With obstacles (contacts), the solve instead settles the damped
 dynamics (``integrator``, default ``implicitfast``) with MuJoCo's actuators on a private copy
@@ -111,10 +113,11 @@ from ..model import Guess
 from ._history import PullHistory, run_pull_history
 from ._layout import ChainLayout, ChainSize, chain_layout, chain_size, dof_for_memory
 from ._options import MultibodyOptions
+from ._problem import polish, solve_statics
 from ._quiet import quiet_mujoco
 from ._spec import MjcfExport, MjcfReloadWarning, chain_spec, mjcf_text
 from ._state import MultibodyState
-from ._statics import Workspace
+from ._statics import Chain, Workspace
 
 __all__ = [
     "MjcfExport",
@@ -253,6 +256,12 @@ class MultibodyModel(Model):
         self._L0 = cat.wire_inside_lengths
         self._c = cat.wire_compliances
         self._index(m)
+        self._chain = Chain(
+            tip_body=self._tip_body, tip_site=self._tip_site, base_body=int(self._body_ids[0]),
+            tendon_entry=self._tendon_entry, tendon_row=self._tendon_row, tendon_col=self._tendon_col,
+            rest_lengths=self._L0, compliance=self._c, force_tolerance=self._force_tol,
+            stroke_tolerance=opts.stroke_tolerance, force_limit=opts.force_limit,
+        )
         # MjData for the statics, one per concurrent solve, reused (an MjData costs ~1 ms).
         self._data_pool: list[mujoco.MjData] = []
         self._pool_lock = threading.Lock()
@@ -358,7 +367,7 @@ class MultibodyModel(Model):
         configured private copy and its data (settle)."""
         if self._solver == "settle":
             m = self._configured_copy(control, actuation, statics=True)
-            yield Workspace(self, m, mujoco.MjData(m), control, actuation, contacts=True,
+            yield Workspace(self._chain, m, mujoco.MjData(m), control, actuation, contacts=True,
                             max_jacobians=self.options.max_jacobians)
             return
         with self._pool_lock:
@@ -366,7 +375,7 @@ class MultibodyModel(Model):
         if d is None:
             d = mujoco.MjData(self.mj_model)
         try:
-            yield Workspace(self, self.mj_model, d, control, actuation, contacts=False,
+            yield Workspace(self._chain, self.mj_model, d, control, actuation, contacts=False,
                             max_jacobians=self.options.max_jacobians)
         finally:
             with self._pool_lock:
@@ -381,8 +390,8 @@ class MultibodyModel(Model):
         with quiet_mujoco():
             with self._workspace(control, actuation) as ws:
                 shape = self._solve_in(ws, control, guess.state)
-            if guess.state is None or shape.info.converged:
-                return shape
+            if guess.state is None or shape.info.converged or self._solver == "newton":
+                return shape  # (the strategy has tried a cold start itself)
             # A warm start never does worse than a cold one: retry from the straight catheter.
             with self._workspace(control, actuation) as ws:
                 cold = self._solve_in(ws, control, None)
@@ -407,8 +416,12 @@ class MultibodyModel(Model):
         target = np.where(held, control.value, 0.0)
         settled = True
         corrections = 0
+        continuation_steps = active_rounds = 0
         if self._solver == "newton":
-            q, iterations, _, settled = ws.solve_static(q, tensions_guess, opts.max_iterations)
+            q, iterations, settled, continuation_steps, active_rounds = solve_statics(
+                ws, q, tensions_guess, state is not None, force_tolerance=self._force_tol,
+                stroke_tolerance=opts.stroke_tolerance, max_iterations=opts.max_iterations,
+                max_jacobians=opts.max_jacobians)
         else:
             q, iterations, corrections = self._settle_with_servo(ws, q)
         F, _ = ws.balance(q, ws.tensions[ws.taut])
@@ -434,7 +447,7 @@ class MultibodyModel(Model):
             message = (f"the damped dynamics became unstable while settling (residual {res:.3g} N·m); "
                        "try a smaller options.timestep or a larger options.damping_time")
         elif not ok_force:
-            tried = (f"{iterations} Newton iterations, {ws.continuation_steps} load continuation steps"
+            tried = (f"{iterations} Newton iterations, {continuation_steps} load continuation steps"
                      if self._solver == "newton" else f"{iterations} settle steps and Newton iterations")
             message = f"force balance not met after {tried}{budget} (residual {res:.3g} N·m)"
             if np.any(held) and tau.max() > opts.force_limit:
@@ -459,8 +472,8 @@ class MultibodyModel(Model):
                 "residual_units": "N·m (largest out-of-balance joint torque)",
                 "jacobians": ws.jacobians,
                 "force_evaluations": ws.evaluations,
-                "continuation_steps": ws.continuation_steps,
-                "active_set_rounds": ws.active_set_rounds,
+                "continuation_steps": continuation_steps,
+                "active_set_rounds": active_rounds,
                 "servo_corrections": corrections,
                 "servo_stiffness": self.servo_stiffness.copy(),
                 "servo_absorbed_stroke": absorbed,
@@ -489,7 +502,9 @@ class MultibodyModel(Model):
             if res > self._force_tol and not ws.unstable:
                 # Contacts that chatter or creep (frictionless ones especially) settle slowly:
                 # finish with Newton on the balance at rest, contacts included.
-                q_polish, _, it_polish, _ = ws.newton(q, np.zeros(0), opts.max_iterations)
+                q_polish, it_polish = polish(ws, q, force_tolerance=self._force_tol,
+                                             stroke_tolerance=opts.stroke_tolerance,
+                                             max_iterations=opts.max_iterations)
                 it += it_polish
                 F_polish, _ = ws.balance(q_polish, np.zeros(0))
                 if float(np.max(np.abs(F_polish))) < res:
