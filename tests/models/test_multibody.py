@@ -526,11 +526,10 @@ def test_export_loads_back_in_mujoco(liu2020, tmp_path):
 
 
 def test_export_mjcf_cli(tmp_path):
-    cli = pytest.importorskip("activecath.cli")
+    from activecath.cli import main
+
     out = tmp_path / "cat.xml"
-    if "export-mjcf" not in open(cli.__file__).read():
-        pytest.skip("export-mjcf not wired into the CLI yet")
-    assert cli.main(["export-mjcf", "liu2020", "-o", str(out)]) in (0, None)
+    assert main(["export-mjcf", "liu2020", "-o", str(out)]) == 0
     assert mujoco.MjModel.from_xml_path(str(out)).ntendon == 3
 
 
