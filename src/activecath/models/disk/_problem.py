@@ -18,7 +18,7 @@ from numpy.typing import NDArray
 from ...design.catheter import Catheter
 from ...design.geometry import arc_poses
 from .._strategy import Problem
-from . import _kernels as K
+from ._march import MarchLayout, TangentColumns, march
 
 __all__ = ["DiskConstants", "DiskProblem", "March"]
 
@@ -120,6 +120,8 @@ class DiskProblem(Problem):
         self.level = level
         self.max_level = model.max_level
         self.tolerance = model.tolerance
+        self._march_layout = MarchLayout(model.gap_len, model.disk_t, model.offsets, model.end_disk, model.guided,
+                                         model.free, model.kse, model.kbt, float(model.lever))
         self.max_iterations = model.max_iterations
         self.pull_scale = model.pull_scale
         self.gap_steps = model.steps_at(level)
@@ -230,10 +232,10 @@ class DiskProblem(Problem):
         col_q = np.full(nw, -1, dtype=np.int64)
         col_tau[active] = 3 + np.arange(kp)
         col_q[unguided] = 3 + kp + 3 * np.arange(ku)
-        out = K.march(
-            x[:3].copy(), self.force * scale, tau, q, m.gap_len, self.gap_steps, m.disk_t, m.offsets,
-            m.end_disk, m.guided, self.sm, m.free, m.kse, m.kbt, col_tau, col_q, -1, ncol, y_gaps,
-            has_guess, m.lever, 0.1 * self.tolerance, m.local_max_iterations,
+        out = march(
+            x[:3].copy(), self.force * scale, tau, q, self.gap_steps, self.sm, self._march_layout,
+            TangentColumns(col_tau, col_q, -1, ncol), y_gaps, has_guess, 0.1 * self.tolerance,
+            m.local_max_iterations,
         )
         (ok, local_res, local_it, p_disk, R_disk, dp_tip, h_end, dh_end, path, dpath, TL, dTL,
          tau_gap, tau_end, dy_gaps) = out
