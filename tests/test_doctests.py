@@ -12,6 +12,8 @@ MODULES = [
     "activecath.design.geometry",
     "activecath.models.actuation",
     "activecath.models.constant_curvature",
+    "activecath.models.constant_curvature._model",
+    "activecath.models.multibody._export",
     "activecath.kinematics.ik",
 ]
 

@@ -162,7 +162,8 @@ class ConstantCurvatureModel(Model):
     >>> shape = model.solve(Actuation(displacements=[sol.displacements[0], np.nan, np.nan]))
     >>> round(float(np.degrees(shape.bending_angles[0])), 6)
     30.0
-    >>> batch = model.solve_batch(tensions=[[5.33, 0, 0], [0, 5.33, 0]])
+    >>> t = float(sol.tensions[0])
+    >>> batch = model.solve_batch(tensions=[[t, 0, 0], [0, t, 0]])
     >>> np.degrees(batch.bending_angles[:, 0]).round(3).tolist()
     [30.0, 30.0]
     """

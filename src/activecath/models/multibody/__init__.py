@@ -20,17 +20,10 @@ import mujoco
 if int(mujoco.__version__.split(".")[0]) != 4:  # pragma: no cover - pinned in pyproject
     raise ImportError(f"activecath's multibody model needs MuJoCo 4.x, found {mujoco.__version__}")
 
+from ._export import export_mjcf, mjcf_from_catheter, simulate_pull  # noqa: E402
 from ._history import PullHistory  # noqa: E402
 from ._layout import ChainLayout, ChainSize, chain_layout, chain_size  # noqa: E402
-from ._model import (  # noqa: E402
-    MjcfExport,
-    MjcfReloadWarning,
-    MultibodyModel,
-    MultibodyOptions,
-    export_mjcf,
-    mjcf_from_catheter,
-    simulate_pull,
-)
+from ._model import MjcfExport, MjcfReloadWarning, MultibodyModel, MultibodyOptions  # noqa: E402
 from ._obstacles import LumenObstacle, PlaneObstacle, TubeObstacle  # noqa: E402
 from ._state import MultibodyState  # noqa: E402
 
