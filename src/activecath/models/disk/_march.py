@@ -2,8 +2,8 @@
 load-free rod, the disks' wire forces and the capstan law at each hole), with the tangents the
 global Newton needs. The small kernels it calls are :mod:`._kernels`'.
 
-The catheter enters as one layout struct (:class:`MarchLayout`, a named tuple numba passes as
-one argument) and the tangent columns as another (:class:`TangentColumns`).
+The catheter enters as one layout struct (the fields of :class:`MarchLayout`, as a tuple numba
+passes as one argument) and the tangent columns as another (:class:`TangentColumns`).
 """
 
 from __future__ import annotations

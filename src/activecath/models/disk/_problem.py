@@ -120,8 +120,9 @@ class DiskProblem(Problem):
         self.level = level
         self.max_level = model.max_level
         self.tolerance = model.tolerance
-        self._march_layout = MarchLayout(model.gap_len, model.disk_t, model.offsets, model.end_disk, model.guided,
-                                         model.free, model.kse, model.kbt, float(model.lever))
+        # passed to numba as a plain tuple: typing a named tuple costs about 1 us more per call
+        self._march_layout = tuple(MarchLayout(model.gap_len, model.disk_t, model.offsets, model.end_disk, model.guided,
+                                         model.free, model.kse, model.kbt, float(model.lever)))
         self.max_iterations = model.max_iterations
         self.pull_scale = model.pull_scale
         self.gap_steps = model.steps_at(level)
@@ -234,7 +235,7 @@ class DiskProblem(Problem):
         col_q[unguided] = 3 + kp + 3 * np.arange(ku)
         out = march(
             x[:3].copy(), self.force * scale, tau, q, self.gap_steps, self.sm, self._march_layout,
-            TangentColumns(col_tau, col_q, -1, ncol), y_gaps, has_guess, 0.1 * self.tolerance,
+            tuple(TangentColumns(col_tau, col_q, -1, ncol)), y_gaps, has_guess, 0.1 * self.tolerance,
             m.local_max_iterations,
         )
         (ok, local_res, local_it, p_disk, R_disk, dp_tip, h_end, dh_end, path, dpath, TL, dTL,
