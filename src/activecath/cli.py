@@ -192,9 +192,9 @@ def _compile_notice():
 
 
 def _load(design: str):
-    from .config import load_design
+    from ._design_cache import load  # load_design without importing pydantic when stored
 
-    return load_design(design)
+    return load(design)
 
 
 def _model(args: argparse.Namespace, cat):
@@ -758,6 +758,7 @@ def _internal_error(command: str, exc: BaseException) -> int:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run one command; the exit status is 0 ok, 2 bad input, 3 not converged or our failure."""
+    program = argv is None  # the console script: this process ends when the command does
     argv = _negative_values(sys.argv[1:] if argv is None else list(argv))
     parser = build_parser(argv)
     args = parser.parse_args(argv)
@@ -767,6 +768,21 @@ def main(argv: Sequence[str] | None = None) -> int:
     finally:
         stdout.flush()  # while still guarded: a reader gone by now costs nothing
         sys.stdout = stdout._stream
+        if program:
+            _skip_final_collection()
+
+
+def _skip_final_collection() -> None:
+    """Keep the interpreter's last garbage collection off the objects alive now.
+
+    Tearing down numba's typing and LLVM objects in the collection at exit took 0.3 s of a
+    0.9 s ``solve --json`` (2-core machine); the process is ending, so the operating system
+    frees that memory anyway. Exit handlers and stream flushing still run. Only for the
+    console script (``main()`` without ``argv``): a caller that keeps its process would keep
+    these objects uncollected."""
+    import gc
+
+    gc.freeze()
 
 
 def _run(args: argparse.Namespace) -> int:

@@ -65,11 +65,15 @@ def get_model(name: str, catheter: Catheter | None = None, **options: Any) -> Mo
         An option or design this model refuses, with the field named; also a numerical failure
         while building it (never a foreign exception: the engine's text stays on the chain).
     """
-    from ..config import load_design
     from .base import ModelInputError
 
     cls = model_class(name)
-    cat = load_design(catheter)
+    if isinstance(catheter, Catheter):
+        cat = catheter
+    else:
+        from ..config import load_design  # pydantic's reader only for a name or a path
+
+        cat = load_design(catheter)
     try:
         return cls(cat, **options)
     except (ModelInputError, ModelUnavailableError):

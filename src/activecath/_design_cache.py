@@ -1,0 +1,125 @@
+"""Designs read once and kept on disk, so that a command-line run need not import the reader.
+
+:func:`activecath.config.load_design` validates a TOML design with pydantic; importing pydantic
+and building the schema classes costs 0.1-0.15 s of a 0.6 s ``activecath solve --json``. The
+command line calls :func:`load` instead: it reads the file's bytes, and when a
+:class:`~activecath.design.Catheter` built from the same bytes by the same code is stored, it
+returns that one (one ``pickle.load``; only :mod:`activecath.design` is imported). Otherwise it
+calls ``load_design`` and stores the result.
+
+The key is a hash of the file's bytes, where they were read from (the design remembers its
+source) and the code that turns them into a Catheter (:data:`_SOURCES` and the package version),
+so an edited file or reader gives a new entry. The files live in ``designs/`` of the cache
+directory that also holds the IK's start tables (``$ACTIVECATH_CACHE_DIR``, else the platform's
+user cache directory); a file that cannot be read or is not a Catheter is ignored and rewritten,
+and a failure to write leaves the caller's result untouched. Errors of the design itself always
+come from ``load_design`` (nothing invalid is ever stored).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import pickle
+import tempfile
+from functools import lru_cache
+from importlib import resources
+from pathlib import Path
+
+from .design import Catheter
+
+__all__ = ["load"]
+
+#: Sources that decide the Catheter a design file gives (relative to the package).
+_SOURCES = ("config.py", "design.py", "units.py", "_design_cache.py")
+#: Bumped when the stored layout changes in a way the source hash would not show.
+_FORMAT = 1
+
+
+@lru_cache(maxsize=1)
+def _code_version() -> str:
+    from . import __version__
+
+    root = Path(__file__).parent
+    digest = hashlib.sha256(f"{_FORMAT}|{__version__}".encode())
+    for name in _SOURCES:
+        digest.update(name.encode())
+        digest.update((root / name).read_bytes())
+    return digest.hexdigest()
+
+
+def _source(design: str | os.PathLike[str]) -> tuple[str, bytes] | None:
+    """(source text, bytes) of a design named as ``load_design`` resolves it, or None when it
+    is not a readable file or built-in name (``load_design`` then says why)."""
+    text_name = os.fspath(design)
+    path = Path(text_name)
+    try:
+        if path.is_file():
+            return str(path), path.read_bytes()
+        if "/" not in text_name and not text_name.endswith(".toml"):
+            builtin = resources.files("activecath") / "designs" / f"{text_name}.toml"
+            if builtin.is_file():
+                return f"built-in design {text_name!r}", builtin.read_bytes()
+    except OSError:
+        return None
+    return None
+
+
+def _entry(source: str, raw: bytes) -> Path:
+    from ._ik_seeds import cache_dir
+
+    digest = hashlib.sha256(_code_version().encode())
+    digest.update(source.encode())
+    digest.update(b"\0")
+    digest.update(raw)
+    return cache_dir() / "designs" / f"{digest.hexdigest()[:32]}.pickle"
+
+
+def _read(path: Path) -> Catheter | None:
+    try:
+        with path.open("rb") as fh:
+            value = pickle.load(fh)  # our own cache directory, written by _write below
+    except Exception:  # noqa: BLE001 - missing, cut short or foreign: rebuild it
+        return None
+    return value if type(value) is Catheter else None
+
+
+def _write(path: Path, catheter: Catheter) -> None:
+    """Atomically (a temporary file renamed over the entry); any OSError leaves no file."""
+    tmp = None
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".design-", suffix=".tmp")
+        with os.fdopen(fd, "wb") as fh:
+            pickle.dump(catheter, fh, protocol=pickle.HIGHEST_PROTOCOL)
+        os.replace(tmp, path)
+        tmp = None
+    except OSError:
+        pass
+    finally:
+        if tmp is not None:
+            try:
+                os.unlink(tmp)
+            except OSError:
+                pass
+
+
+def load(design: str | os.PathLike[str] | Catheter | None) -> Catheter:
+    """:func:`activecath.config.load_design` of ``design``, from the cache when it holds it."""
+    if isinstance(design, Catheter):
+        return design
+    found = None if design is None else _source(design)
+    path = None
+    if found is not None:
+        path = _entry(*found)
+        cached = _read(path)
+        if cached is not None:
+            return cached
+    from .config import load_design
+
+    catheter = load_design(design)
+    if path is not None and found is not None and catheter.source == found[0]:
+        from dataclasses import replace
+
+        _write(path, replace(catheter))  # replace: without the instance's derived-value cache
+    return catheter
