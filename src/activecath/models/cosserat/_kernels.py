@@ -27,22 +27,97 @@ import numpy as np
 from numba import njit
 
 from .. import _newton as NK
+from .. import _strategy_kernels as SK
 from .._linalg import solve_small
 from .._rod_kernels import STATE_SIZE, integrate_spans
 
-__all__ = ["RowOutputs", "last_row_outputs", "no_last_row_outputs", "residual", "row_outputs", "shoot",
-           "solve_rows"]
+__all__ = ["Detail", "Level", "Rod", "RowOutputs", "Rows", "Settings", "WarmRow", "last_row_outputs",
+           "no_last_row_outputs", "no_warm", "residual", "row_outputs", "shoot", "solve_rows"]
 
 #: base-moment unknowns of the shooting problem (m(s0) has three components)
 MOMENT_UNKNOWNS = 3
+#: ``Rows.mode`` per wire, as :data:`..base.DISPLACEMENT` and :data:`..base.TENSION`
+FREE_WIRE, PULL_CONTROL, TENSION_CONTROL = 0, 1, 2
+
+
+class Rod(NamedTuple):
+    """The level-independent rod and wires of :func:`solve_rows` (wires sorted where the
+    integrator wants them, ``position``: design index -> sorted; per-wire data in design order)."""
+
+    span_len: np.ndarray
+    span_rigid: np.ndarray
+    span_nw: np.ndarray
+    point_force: np.ndarray  # (n_spans, 3), N, at each span's end
+    kse: np.ndarray
+    kbt: np.ndarray
+    f: np.ndarray  # (3,) distributed force, N/m
+    offsets: np.ndarray  # (n_wires, 3) sorted
+    position: np.ndarray  # (n_wires,) int64
+    straight: np.ndarray  # wire length inside the catheter beyond s0, straight, m (design order)
+    compliance: np.ndarray  # m/N (design order)
+    pull_scale: np.ndarray  # N/m (design order)
+    radius: float  # backbone outer radius, m (the bending strain)
+    lever: float  # catheter length, m (residual scale and rotation error weight)
+
+
+class Level(NamedTuple):
+    """One resolution level's steps per span and the sample row of each span's start."""
+
+    span_steps: np.ndarray
+    span_row: np.ndarray
+
+
+class Detail(NamedTuple):
+    """The fine level's sample rows: how many, the section ends, wires present, rows skipped
+    by the strain maximum."""
+
+    rows: int
+    section_rows: np.ndarray
+    row_tendons: np.ndarray
+    row_skip: np.ndarray
+
+
+class Rows(NamedTuple):
+    """The batch: per row b, the straight-rod base moment ``x0`` (3), each wire's control
+    ``mode`` (:data:`FREE_WIRE`, :data:`PULL_CONTROL`, :data:`TENSION_CONTROL`) and ``command``
+    (N or m), the cold tensions for held wires ``cold`` (N), the start state ``y_start`` (18),
+    the tip moment ``m_tip`` (3) and the loads ``loads`` the sweep predictor compares."""
+
+    x0: np.ndarray
+    mode: np.ndarray
+    command: np.ndarray
+    cold: np.ndarray
+    y_start: np.ndarray
+    m_tip: np.ndarray
+    loads: np.ndarray
+
+
+class Settings(NamedTuple):
+    tolerance: float  # Newton, residual max-norm, N
+    max_iterations: int
+    pose_tolerance: float  # m, the error estimate's bound
+    with_strain: bool
+
+
+class WarmRow(NamedTuple):
+    """A previous solve to start the first row from (``have`` False: none): guesses (3 +
+    n_wires: base moment, every wire's tension) and Jacobians at the coarse and fine levels and
+    the taut held wires."""
+
+    have: bool
+    gc: np.ndarray
+    gf: np.ndarray
+    Jc: np.ndarray
+    Jf: np.ndarray
+    taut: np.ndarray
 
 
 class RowOutputs(NamedTuple):
     """What :func:`solve_rows` writes per row; only :func:`row_outputs` sizes it.
 
-    Passed to the kernel in this order (``*outputs``): coarse and fine base moments, status,
-    iterations, packed evaluations, error estimate, tip position and frame, section-end frames,
-    wire path lengths (sorted wires), largest bending strain.
+    Coarse and fine guesses (base moment, every wire's tension), status, iterations, packed
+    evaluations, error estimate, tip position and frame, section-end frames, wire path lengths
+    (sorted wires), largest bending strain, tensions and taut flags (design order).
     """
 
     xc: np.ndarray
@@ -56,28 +131,40 @@ class RowOutputs(NamedTuple):
     section_rotations: np.ndarray
     lengths: np.ndarray
     strain: np.ndarray
+    tensions: np.ndarray
+    taut: np.ndarray
 
 
 def row_outputs(rows: int, wire_count: int, section_count: int) -> RowOutputs:
     """The output arrays of :func:`solve_rows` for ``rows`` rows (NaN until a row is solved)."""
     nan = np.nan
+    n_g = MOMENT_UNKNOWNS + wire_count
     return RowOutputs(
-        np.zeros((rows, MOMENT_UNKNOWNS)), np.zeros((rows, MOMENT_UNKNOWNS)), np.zeros(rows, np.int64),
+        np.zeros((rows, n_g)), np.zeros((rows, n_g)), np.zeros(rows, np.int64),
         np.zeros(rows, np.int64), np.zeros(rows, np.int64), np.full(rows, np.inf), np.full((rows, 3), nan),
         np.full((rows, 3, 3), nan), np.full((rows, section_count, 3, 3), nan), np.full((rows, wire_count), nan),
-        np.full(rows, nan),
+        np.full(rows, nan), np.full((rows, wire_count), nan), np.zeros((rows, wire_count), dtype=np.bool_),
     )
 
 
-def last_row_outputs(fine_rows: int) -> tuple[np.ndarray, np.ndarray]:
+def last_row_outputs(fine_rows: int, wire_count: int) -> tuple[np.ndarray, np.ndarray]:
     """``(samples_out, J_out)`` of :func:`solve_rows`: the last row's fine samples (fine_rows,
-    STATE_SIZE) and its coarse and fine Jacobians (2, 3, 3)."""
-    return np.empty((fine_rows, STATE_SIZE)), np.zeros((2, MOMENT_UNKNOWNS, MOMENT_UNKNOWNS))
+    STATE_SIZE) and its coarse and fine Jacobians (2, n, n), n = 3 + n_wires (the leading
+    3 + taut block is written)."""
+    n = MOMENT_UNKNOWNS + wire_count
+    return np.empty((fine_rows, STATE_SIZE)), np.zeros((2, n, n))
 
 
 def no_last_row_outputs() -> tuple[np.ndarray, np.ndarray]:
     """``(samples_out, J_out)`` for a batch that keeps none of the last row's detail."""
     return np.empty((0, STATE_SIZE)), np.zeros((2, MOMENT_UNKNOWNS, MOMENT_UNKNOWNS))
+
+
+def no_warm(wire_count: int) -> WarmRow:
+    """A :class:`WarmRow` that says: start cold."""
+    n = MOMENT_UNKNOWNS + wire_count
+    return WarmRow(False, np.zeros(n), np.zeros(n), np.zeros((0, 0)), np.zeros((0, 0)),
+                   np.zeros(wire_count, dtype=np.bool_))
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -180,34 +267,36 @@ def residual(
 
 
 
-@njit(cache=True, error_model="numpy", inline="always")
-def _newton_solve(x0, J0, near, tol, max_it, tensions, unknown, y_start, span_len, span_steps,
-                  span_rigid, span_nw, span_row, point_force, kse, kbt, f, offsets, m_tip, lever,
-                  samples_a, samples_b, record):
+@njit(cache=True, error_model="numpy")
+def _newton_solve(x0, J0, near, tol, max_it, tensions, unknown, y_start, level, rod, m_tip,
+                  target, compliance, straight, pull_scale, samples_a, samples_b, record):
     """The shared Newton (:mod:`.._newton`) on :func:`residual`, driven inside numba.
 
-    Samples of the accepted iterate end in ``samples_a`` or ``samples_b`` (two buffers: a trial
-    point never overwrites the accepted one); returns (x, J, code, iterations, evaluations,
-    y_end, lengths, which buffer holds the accepted samples). The evaluations come packed as
-    ``evaluations + 10**6 * evaluations with the Jacobian``.
+    ``unknown`` (sorted wire positions) with ``target``, ``compliance``, ``straight`` and
+    ``pull_scale`` per unknown: the taut pull-controlled wires and their pull rows of the
+    residual (all empty under tension control). Samples of the accepted iterate end in
+    ``samples_a`` or ``samples_b`` (two buffers: a trial point never overwrites the accepted
+    one); returns (x, J, code, iterations, evaluations, y_end, lengths, which buffer holds the
+    accepted samples). The evaluations come packed as ``evaluations + 10**6 * evaluations with
+    the Jacobian``. Not inlined: the two levels share one compiled copy of the rod.
     """
     x, xt, dx, r, J, fs, ist = NK.new_workspace(x0.shape[0])
-    empty = np.zeros(0)
     want = NK.begin(x0, J0, near, tol, max_it, x, xt, dx, r, J, fs, ist)
     y_acc = y_start.copy()
-    l_acc = np.zeros(offsets.shape[0])
+    l_acc = np.zeros(rod.offsets.shape[0])
     kept = 0
     free = 0
     code = NK.EVALUATE
     no_samples = np.zeros((0, STATE_SIZE))
-    no_friction = np.zeros((0, offsets.shape[0]))
+    no_friction = np.zeros((0, rod.offsets.shape[0]))
     while code == NK.EVALUATE:
         buf = no_samples
         if record:
             buf = samples_a if free == 0 else samples_b
-        rt, Jt, yt, lt = residual(xt, tensions, unknown, y_start, span_len, span_steps, span_rigid,
-                                  span_nw, span_row, point_force, kse, kbt, f, offsets, want, buf,
-                                  m_tip, lever, empty, empty, empty, empty, no_friction)
+        rt, Jt, yt, lt = residual(xt, tensions, unknown, y_start, rod.span_len, level.span_steps,
+                                  rod.span_rigid, rod.span_nw, level.span_row, rod.point_force, rod.kse,
+                                  rod.kbt, rod.f, rod.offsets, want, buf, m_tip, rod.lever, target,
+                                  compliance, straight, pull_scale, no_friction)
         code = NK.feed(rt, Jt, x, xt, dx, r, J, fs, ist)
         if ist[NK.I_ACCEPTED] == 1:
             for a in range(STATE_SIZE):
@@ -339,139 +428,306 @@ def _bend_strain_max(samples, tendon_counts, offsets, tau, kse, kbt, radius, ski
     return best
 
 
-@njit(cache=True, error_model="numpy", nogil=True)
-def solve_rows(X0, tensions, y_start, m_tip, first, last, tol, max_it, pose_tol, lever, span_len,
-               span_rigid, span_nw, point_force, kse, kbt, f, offsets, steps_c, rows_c, steps_f,
-               rows_f, n_rows_f, sec_rows, row_tendons, row_skip, radius,
-               xc, xf, status, iters, evals, est, tip_p, tip_R, sec_R, lengths, strain,
-               warm, wxc, wxf, wJc, wJf, samples_out, J_out, with_strain):
-    """Tension-controlled rows ``first .. last-1``, error-controlled over two levels.
+@njit(cache=True, error_model="numpy")
+def _tensions(g, mode, command, taut, out):
+    """Every wire's tension (design order) in guess ``g``: commanded for tension control, the
+    unknown for a taut held wire, 0 for a slack or free one."""
+    for w in range(mode.shape[0]):
+        if mode[w] == TENSION_CONTROL:
+            out[w] = command[w]
+        elif taut[w]:
+            out[w] = g[3 + w]
+        else:
+            out[w] = 0.0
 
-    Each row starts from the previous row's solutions and Jacobians (a sweep's neighbours are
-    close), the first from ``X0``. The GIL is released (``nogil``): the caller runs chunks of
-    rows in threads, in parallel. For each row: Newton at the coarse level (``steps_c``), then at the
-    fine level (``steps_f``) from it, and the Richardson estimate of the fine tip pose's error
-    ``(|dp| + lever |dR|_F / sqrt(2)) / 15``. ``status``: 2 converged with the estimate within
-    ``pose_tol``, 1 converged but the estimate is larger (the caller refines), 0 not converged.
-    Outputs at the fine level: tip pose, frames at the section ends (``sec_rows`` of the fine
-    samples), wire path lengths, largest bending strain (when ``with_strain``).
 
-    ``warm``: the first row starts from a previous solve instead, its coarse and fine base
-    moments ``wxc``, ``wxf`` and Jacobians ``wJc``, ``wJf`` (3, 3). ``samples_out`` (rows, 18),
-    when not empty, receives the last row's fine samples and ``J_out`` (2, 3, 3) its coarse and
-    fine Jacobians (a single solve's Shape and warm state).
+@njit(cache=True, error_model="numpy")
+def _solve_level(g0, taut0, J0, near, b, rows, rod, level, settings, samples_a, samples_b, record, tally):
+    """One row at one resolution level: Newton with the slack set decided on the way.
+
+    The rules of :func:`.._strategy.active_set` (:func:`.._strategy_kernels.slack_step`),
+    started from guess ``g0`` (base moment, every wire's tension in design order) and set
+    ``taut0`` with Jacobian ``J0`` (``near``: a neighbour's). Returns (ok, g, taut, J, y_end,
+    lengths (sorted wires), which sample buffer holds the samples); ``tally`` (2,) adds the
+    iterations and the packed evaluations. Not converged (``ok`` False) where the set cycles or
+    Newton fails with one taut wire or none (the caller hands the row to the full strategy).
     """
-    unknown = np.zeros(0, dtype=np.int64)
-    if True:  # one chunk (kept as a block: the body below is the per-chunk loop)
-        sa = np.zeros((n_rows_f, STATE_SIZE))
-        sb = np.zeros((n_rows_f, STATE_SIZE))
-        sc = np.zeros((0, STATE_SIZE))
-        Jc = np.zeros((0, 0))
-        Jf = np.zeros((0, 0))
-        have = False
-        have2 = False  # two previous rows solved: a linear sweep predictor is possible
-        xc_prev = np.zeros(3)
-        xf_prev = np.zeros(3)
-        xc_prev2 = np.zeros(3)
-        if warm:
-            have = True
-            for a in range(3):
-                xc_prev[a] = wxc[a]
-                xf_prev[a] = wxf[a]
-            Jc = wJc.copy()
-            Jf = wJf.copy()
-        for b in range(first, last):
-            x0 = X0[b].copy()
-            if have:
-                # on a straight, evenly spaced line of loads (a sweep) extrapolate linearly
-                # through the last two rows; otherwise start from the last one
-                linear = have2 and b >= first + 2
-                if linear:
-                    dd = 0.0
-                    ee = 0.0
-                    for i in range(tensions.shape[1]):
-                        d1 = tensions[b, i] - tensions[b - 1, i]
-                        d0 = tensions[b - 1, i] - tensions[b - 2, i]
-                        dd += (d1 - d0) * (d1 - d0)
-                        ee += d1 * d1
-                    for i in range(12, 15):
-                        d1 = y_start[b, i] - y_start[b - 1, i]
-                        d0 = y_start[b - 1, i] - y_start[b - 2, i]
-                        dd += (d1 - d0) * (d1 - d0)
-                        ee += d1 * d1
-                    for i in range(3):
-                        d1 = m_tip[b, i] - m_tip[b - 1, i]
-                        d0 = m_tip[b - 1, i] - m_tip[b - 2, i]
-                        dd += (d1 - d0) * (d1 - d0)
-                        ee += d1 * d1
-                    linear = dd <= 1e-12 * ee
-                for a in range(3):
-                    x0[a] = 2.0 * xc_prev[a] - xc_prev2[a] if linear else xc_prev[a]
-            x1, J1, code1, it1, ev1, y1, l1, k1 = _newton_solve(
-                x0, Jc, have, tol, max_it, tensions[b], unknown, y_start[b], span_len, steps_c,
-                span_rigid, span_nw, rows_c, point_force, kse, kbt, f, offsets, m_tip[b], lever,
-                sc, sc, False)
-            iters[b] = it1
-            evals[b] = ev1
-            xc[b] = x1
-            if code1 != NK.CONVERGED:
-                status[b] = 0
-                have = False
-                have2 = False
+    nw = rod.position.shape[0]
+    mode = rows.mode[b]
+    command = rows.command[b]
+    tau_sorted = np.zeros(nw)
+    held = np.zeros(nw, dtype=np.bool_)
+    for w in range(nw):
+        if mode[w] == TENSION_CONTROL:
+            tau_sorted[rod.position[w]] = command[w]
+        held[w] = mode[w] == PULL_CONTROL
+    g = g0.copy()
+    taut = np.zeros(nw, dtype=np.bool_)
+    for w in range(nw):
+        taut[w] = taut0[w] and held[w]
+        if mode[w] == TENSION_CONTROL:
+            g[3 + w] = command[w]
+        elif not held[w]:
+            g[3 + w] = 0.0
+    J = J0
+    near_now = near
+    seen = np.zeros(4 * nw + 8, dtype=np.int64)
+    n_seen = 0
+    tau = np.zeros(nw)
+    miss = np.zeros(nw)
+    restart = np.zeros(nw)
+    before = np.zeros(nw, dtype=np.bool_)
+    empty_J = np.zeros((0, 0))
+    x = np.zeros(3)
+    Jn = np.zeros((3, 3))
+    y = np.zeros(STATE_SIZE)
+    lengths = np.zeros(nw)
+    kept = 0
+    while True:
+        key = SK.taut_key(taut)
+        for k in range(n_seen):
+            if seen[k] == key:
+                return False, g, taut, Jn, y, lengths, kept
+        if n_seen == seen.shape[0]:
+            return False, g, taut, Jn, y, lengths, kept
+        seen[n_seen] = key
+        n_seen += 1
+        nu = 0
+        for w in range(nw):
+            if taut[w]:
+                nu += 1
+        unknown = np.zeros(nu, dtype=np.int64)
+        target = np.zeros(nu)
+        comp = np.zeros(nu)
+        straight = np.zeros(nu)
+        ks = np.zeros(nu)
+        x0 = np.zeros(3 + nu)
+        for a in range(3):
+            x0[a] = g[a]
+        q = 0
+        for w in range(nw):  # unknowns in design order, as the strategy's pack
+            if taut[w]:
+                unknown[q] = rod.position[w]
+                target[q] = command[w]
+                comp[q] = rod.compliance[w]
+                straight[q] = rod.straight[w]
+                ks[q] = rod.pull_scale[w]
+                x0[3 + q] = g[3 + w]
+                q += 1
+        J_start = J if (J.shape[0] == 3 + nu and J.shape[1] == 3 + nu) else empty_J
+        x, Jn, code, it, ev, y, lengths, kept = _newton_solve(
+            x0, J_start, near_now, settings.tolerance, settings.max_iterations, tau_sorted, unknown,
+            rows.y_start[b], level, rod, rows.m_tip[b], target, comp, straight, ks, samples_a, samples_b,
+            record)
+        tally[0] += it
+        tally[1] += ev
+        g_new = g.copy()
+        for a in range(3):
+            g_new[a] = x[a]
+        q = 0
+        for w in range(nw):
+            if taut[w]:
+                g_new[3 + w] = x[3 + q]
+                q += 1
+            elif held[w]:
+                g_new[3 + w] = 0.0
+        J = empty_J
+        near_now = False
+        if code != NK.CONVERGED:
+            if nu >= 2:
+                # held wires whose pulls cannot all be met: the least tensioned goes slack
+                _tensions(g_new, mode, command, taut, tau)
+                worst = -1
+                low = np.inf
+                for w in range(nw):
+                    t = tau[w] if np.isfinite(tau[w]) else np.inf
+                    if taut[w] and (worst < 0 or t < low):
+                        low = t
+                        worst = w
+                taut[worst] = False
                 continue
-            x0f = x1.copy()
-            if have:
-                for a in range(3):
-                    x0f[a] = xf_prev[a] + (x1[a] - xc_prev[a])
-            x2, J2, code2, it2, ev2, y2, l2, k2 = _newton_solve(
-                x0f, Jf if have else J1, True, tol, max_it, tensions[b], unknown, y_start[b],
-                span_len, steps_f, span_rigid, span_nw, rows_f, point_force, kse, kbt, f, offsets,
-                m_tip[b], lever, sa, sb, True)
-            iters[b] += it2
-            evals[b] += ev2
-            xf[b] = x2
-            if code2 != NK.CONVERGED:
-                status[b] = 0
-                have = False
-                have2 = False
-                continue
-            samples = sa if k2 == 0 else sb
-            dp = 0.0
+            return False, g_new, taut, Jn, y, lengths, kept
+        g = g_new
+        if nu == 0:
+            any_held = False
+            for w in range(nw):
+                any_held = any_held or held[w]
+            if not any_held:
+                break
+        _tensions(g, mode, command, taut, tau)
+        for w in range(nw):
+            miss[w] = 0.0
+            if held[w]:
+                miss[w] = command[w] - (rod.straight[w] - lengths[rod.position[w]] + rod.compliance[w] * tau[w])
+            before[w] = taut[w]
+        action = SK.slack_step(tau, miss, held, taut, settings.tolerance, rod.pull_scale, restart)
+        if action == SK.DONE:
+            break
+        if action == SK.RAISE:
+            for w in range(nw):
+                if taut[w] and not before[w]:
+                    g[3 + w] = restart[w]
+    return True, g, taut, Jn, y, lengths, kept
+
+
+@njit(cache=True, error_model="numpy", nogil=True)
+def solve_rows(rows, rod, coarse, fine, detail, settings, first, last, warm, out, samples_out, J_out):
+    """Rows ``first .. last-1`` (tension, pull or mixed control), error-controlled over two levels.
+
+    Each row starts from the previous row's solutions, slack sets and Jacobians (a sweep's
+    neighbours are close; on a straight, evenly spaced line of loads the last two rows
+    extrapolate, :func:`.._strategy_kernels.on_a_line`), the first from its straight-rod base
+    moment ``rows.x0`` and the cold tensions ``rows.cold`` (every held wire taut, as the
+    strategy's cold start). The GIL is released (``nogil``): the caller runs chunks of rows in
+    threads, in parallel. For each row: the slack-set Newton (:func:`_solve_level`) at the
+    coarse level, then at the fine level from it, and the Richardson estimate of the fine tip
+    pose's error. ``out.status``: 2 converged with the estimate within ``settings.pose_tolerance``,
+    1 converged but the estimate is larger (the caller refines), 0 not settled here (Newton
+    failed, the slack set cycled, or the two levels found different sets). Outputs at the fine
+    level (:class:`RowOutputs`): tip pose, frames at the section ends, wire path lengths,
+    tensions and taut flags, largest bending strain (when ``settings.with_strain``).
+
+    ``warm`` (:class:`WarmRow`): when ``warm.have``, the first row starts from a previous
+    solve instead. ``samples_out`` (rows, 18), when not empty, receives the last row's fine
+    samples and ``J_out`` (2, n, n) its coarse and fine Jacobians (n = 3 + its taut wires).
+    """
+    nw = rod.position.shape[0]
+    n_g = 3 + nw
+    sa = np.zeros((detail.rows, STATE_SIZE))
+    sb = np.zeros((detail.rows, STATE_SIZE))
+    sc = np.zeros((0, STATE_SIZE))
+    tally = np.zeros(2, dtype=np.int64)
+    tau = np.zeros(nw)
+    tau_sorted = np.zeros(nw)
+    have = warm.have
+    have2 = False  # two previous rows solved: a linear sweep predictor is possible
+    gc_prev = warm.gc.copy()
+    gf_prev = warm.gf.copy()
+    gc_prev2 = np.zeros(n_g)
+    Jc = warm.Jc.copy()
+    Jf = warm.Jf.copy()
+    taut_prev = warm.taut.copy()
+    held_prev = np.zeros(nw, dtype=np.bool_)
+    for w in range(nw):
+        held_prev[w] = taut_prev[w]
+    if have and first < rows.mode.shape[0]:
+        for w in range(nw):
+            held_prev[w] = rows.mode[first, w] == PULL_CONTROL
+    for b in range(first, last):
+        mode = rows.mode[b]
+        g0 = np.zeros(n_g)
+        taut0 = np.zeros(nw, dtype=np.bool_)
+        J0 = np.zeros((0, 0))
+        near = False
+        if have:
+            linear = have2 and b >= first + 2 and SK.on_a_line(rows.loads, b)
+            if linear:
+                for w in range(nw):
+                    if rows.mode[b - 1, w] != mode[w] or rows.mode[b - 2, w] != mode[w]:
+                        linear = False
+            for a in range(n_g):
+                g0[a] = 2.0 * gc_prev[a] - gc_prev2[a] if linear else gc_prev[a]
+            same = True
+            for w in range(nw):
+                if mode[w] == PULL_CONTROL:
+                    if held_prev[w]:
+                        taut0[w] = taut_prev[w]
+                    else:  # newly held: as a cold start, taut at its cold tension
+                        taut0[w] = True
+                        g0[3 + w] = rows.cold[b, w] if rows.cold[b, w] > 0 else 1e-3
+                same = same and taut0[w] == taut_prev[w]
+            if same:
+                J0 = Jc
+                near = True
+        else:
             for a in range(3):
-                d = y2[a] - y1[a]
-                dp += d * d
-            dr = 0.0
-            for a in range(9):
-                d = y2[3 + a] - y1[3 + a]
-                dr += d * d
-            est[b] = (np.sqrt(dp) + lever * np.sqrt(0.5 * dr)) / 15.0
-            status[b] = 2 if est[b] <= pose_tol else 1
+                g0[a] = rows.x0[b, a]
+            for w in range(nw):
+                if mode[w] == PULL_CONTROL:
+                    taut0[w] = True
+                    g0[3 + w] = rows.cold[b, w] if rows.cold[b, w] > 0 else 1e-3
+        for w in range(nw):
+            if mode[w] == TENSION_CONTROL:
+                g0[3 + w] = rows.command[b, w]
+            elif mode[w] != PULL_CONTROL:
+                g0[3 + w] = 0.0
+        tally[0] = 0
+        tally[1] = 0
+        ok1, g1, taut1, J1, y1, l1, k1 = _solve_level(g0, taut0, J0, near, b, rows, rod, coarse, settings,
+                                                       sc, sc, False, tally)
+        for a in range(n_g):
+            out.xc[b, a] = g1[a]
+        if not ok1:
+            out.status[b] = 0
+            out.iterations[b] = tally[0]
+            out.evaluations[b] = tally[1]
+            have = False
+            have2 = False
+            continue
+        # the fine level: the previous row's fine solution moved by this row's coarse change
+        # (when the slack sets agree), else the coarse solution and its Jacobian
+        g0f = g1.copy()
+        J0f = J1
+        if have:
+            same = True
+            for w in range(nw):
+                same = same and taut1[w] == taut_prev[w]
+            if same and Jf.shape[0] == J1.shape[0]:
+                for a in range(n_g):
+                    g0f[a] = gf_prev[a] + (g1[a] - gc_prev[a])
+                J0f = Jf
+        ok2, g2, taut2, J2, y2, l2, k2 = _solve_level(g0f, taut1, J0f, True, b, rows, rod, fine, settings,
+                                                       sa, sb, True, tally)
+        out.iterations[b] = tally[0]
+        out.evaluations[b] = tally[1]
+        for a in range(n_g):
+            out.xf[b, a] = g2[a]
+        agree = ok2
+        for w in range(nw):
+            agree = agree and taut2[w] == taut1[w]
+        if not agree:
+            out.status[b] = 0
+            have = False
+            have2 = False
+            continue
+        samples = sa if k2 == 0 else sb
+        out.estimate[b] = SK.richardson(y1, y2, rod.lever)
+        out.status[b] = 2 if out.estimate[b] <= settings.pose_tolerance else 1
+        for a in range(3):
+            out.tip_position[b, a] = y2[a]
+            for j in range(3):
+                out.tip_rotation[b, a, j] = y2[3 + 3 * a + j]
+        for k in range(detail.section_rows.shape[0]):
+            row = detail.section_rows[k]
             for a in range(3):
-                tip_p[b, a] = y2[a]
                 for j in range(3):
-                    tip_R[b, a, j] = y2[3 + 3 * a + j]
-            for k in range(sec_rows.shape[0]):
-                row = sec_rows[k]
-                for a in range(3):
-                    for j in range(3):
-                        sec_R[b, k, a, j] = samples[row, 3 + 3 * a + j]
-            for i in range(l2.shape[0]):
-                lengths[b, i] = l2[i]
-            if with_strain:
-                strain[b] = _bend_strain_max(samples, row_tendons, offsets, tensions[b], kse, kbt,
-                                             radius, row_skip)
-            if samples_out.shape[0] > 0 and b == last - 1:
-                for r in range(samples.shape[0]):
-                    for a in range(STATE_SIZE):
-                        samples_out[r, a] = samples[r, a]
-                for a in range(3):
-                    for j in range(3):
-                        J_out[0, a, j] = J1[a, j]
-                        J_out[1, a, j] = J2[a, j]
-            have2 = have
-            xc_prev2 = xc_prev
-            xc_prev = x1
-            xf_prev = x2
-            Jc = J1
-            Jf = J2
-            have = True
+                    out.section_rotations[b, k, a, j] = samples[row, 3 + 3 * a + j]
+        for i in range(nw):
+            out.lengths[b, i] = l2[i]
+        _tensions(g2, mode, rows.command[b], taut2, tau)
+        for w in range(nw):
+            out.tensions[b, w] = tau[w]
+            out.taut[b, w] = taut2[w]
+            tau_sorted[rod.position[w]] = tau[w]
+        if settings.with_strain:
+            out.strain[b] = _bend_strain_max(samples, detail.row_tendons, rod.offsets, tau_sorted, rod.kse,
+                                             rod.kbt, rod.radius, detail.row_skip)
+        if samples_out.shape[0] > 0 and b == last - 1:
+            for r in range(samples.shape[0]):
+                for a in range(STATE_SIZE):
+                    samples_out[r, a] = samples[r, a]
+            n = J2.shape[0]
+            for a in range(n):
+                for j in range(n):
+                    J_out[0, a, j] = J1[a, j]
+                    J_out[1, a, j] = J2[a, j]
+        have2 = have
+        gc_prev2 = gc_prev
+        gc_prev = g1
+        gf_prev = g2
+        Jc = J1
+        Jf = J2
+        for w in range(nw):
+            taut_prev[w] = taut2[w]
+            held_prev[w] = mode[w] == PULL_CONTROL
+        have = True

@@ -252,6 +252,7 @@ class CosseratModel(Model):
         self.layout: Layout = make_layout(cat, steps=opts.steps, min_steps_per_span=opts.min_steps_per_span,
                                           rigid=opts.disks == "rigid", disk_mass=opts.disk_mass)
         self._plans: dict[int, Plan] = {}
+        self._levels: tuple[K.Level, K.Level, K.Detail] | None = None  # the two kernel levels
         self.nominal_steps = self.plan(1).steps_total
         coarse_total = self.plan(0).steps_total
         self.max_level = max(1, int(math.floor(math.log2(max(opts.max_steps / max(coarse_total, 1), 2.0)))))
@@ -282,6 +283,30 @@ class CosseratModel(Model):
         if plan is None:
             plan = self._plans.setdefault(level, make_plan(self.layout, level))
         return plan
+
+    # --- the batch kernel's structs (:func:`._kernels.solve_rows`) --------------------------------
+    def _kernel_rod(self, f, point, compliance=None) -> K.Rod:
+        lay = self.layout
+        cat = self.catheter
+        comp = self._compliance if compliance is None else np.ascontiguousarray(compliance, dtype=np.float64)
+        return K.Rod(lay.span_len, lay.span_rigid, lay.span_nw, np.ascontiguousarray(point, dtype=np.float64),
+                     self._kse, self._kbt, np.ascontiguousarray(f, dtype=np.float64), lay.offsets, lay.position,
+                     self._straight - lay.s0, comp, self._pull_scale, float(cat.backbone.outer_radius),
+                     float(cat.length))
+
+    def _kernel_levels(self) -> tuple[K.Level, K.Level, K.Detail]:
+        levels = self._levels
+        if levels is None:
+            plan_c, plan_f = self.plan(0), self.plan(1)
+            levels = (K.Level(plan_c.span_steps, plan_c.span_row), K.Level(plan_f.span_steps, plan_f.span_row),
+                      K.Detail(plan_f.rows, plan_f.section_rows, plan_f.row_tendons, plan_f.row_skip))
+            self._levels = levels
+        return levels
+
+    def _kernel_settings(self, with_strain: bool) -> K.Settings:
+        opts = self.options
+        return K.Settings(float(opts.tolerance), int(opts.max_iterations),
+                          float(opts.pose_tolerance * self.catheter.length), bool(with_strain))
 
     # --- loads ------------------------------------------------------------------------------
     def _loads(self, actuation: Actuation, scale: float = 1.0):
@@ -410,26 +435,30 @@ class CosseratModel(Model):
                 g_c, g_f = g_c + (pred - g_f), pred
         cat = self.catheter
         lay = self.layout
-        plan_c, plan_f = self.plan(0), self.plan(1)
+        n = cat.wire_count
         tau = np.where(control.tensioned, control.value, 0.0)
-        T = np.ascontiguousarray(tau[lay.order])[None, :]
         f, point, y0 = self._loads(actuation)
-        X0 = self._straight_moment(actuation, 1.0)[None, :]
-        out = K.row_outputs(1, cat.wire_count, len(cat.sections))
-        samples, J2 = K.last_row_outputs(plan_f.rows)
-        warm_ok = g_c is not None
-        K.solve_rows(X0, T, y0[None, :], actuation.tip_moment[None, :], 0, 1, opts.tolerance, opts.max_iterations,
-                     opts.pose_tolerance * cat.length, cat.length, lay.span_len, lay.span_rigid, lay.span_nw, point,
-                     self._kse, self._kbt, f, lay.offsets, plan_c.span_steps, plan_c.span_row, plan_f.span_steps,
-                     plan_f.span_row, plan_f.rows, plan_f.section_rows, plan_f.row_tendons, plan_f.row_skip,
-                     cat.backbone.outer_radius, *out, warm_ok,
-                     g_c[:3] if warm_ok else self._zero3, g_f[:3] if warm_ok else self._zero3,
-                     J_c if warm_ok else self._eye3, J_f if warm_ok else self._eye3, samples, J2, False)
+        rows = K.Rows(x0=self._straight_moment(actuation, 1.0)[None, :],
+                      mode=np.where(control.tensioned, K.TENSION_CONTROL, K.FREE_WIRE).astype(np.int64)[None, :],
+                      command=tau[None, :], cold=np.zeros((1, n)), y_start=y0[None, :],
+                      m_tip=actuation.tip_moment[None, :], loads=np.zeros((1, 0)))
+        out = K.row_outputs(1, n, len(cat.sections))
+        samples, J_out = K.last_row_outputs(self.plan(1).rows, n)
+        if g_c is not None:
+            warm_row = K.WarmRow(True, np.ascontiguousarray(g_c, dtype=np.float64),
+                                 np.ascontiguousarray(g_f, dtype=np.float64), np.ascontiguousarray(J_c),
+                                 np.ascontiguousarray(J_f), np.zeros(n, dtype=np.bool_))
+        else:
+            warm_row = K.no_warm(n)
+        coarse, fine, detail = self._kernel_levels()
+        K.solve_rows(rows, self._kernel_rod(f, point, actuation.wire_compliances), coarse, fine, detail,
+                     self._kernel_settings(False), 0, 1, warm_row, out, samples, J_out)
+        J2 = J_out[:, :3, :3]
         if out.status[0] != 2:
             return None
         no_taut = np.zeros(cat.wire_count, dtype=bool)
-        gc = np.concatenate([out.xc[0], tau])
-        gf = np.concatenate([out.xf[0], tau])
+        gc = out.xc[0].copy()
+        gf = out.xf[0].copy()
         loads = self._load_vector(actuation, control)
         state = S.WarmState(levels={0: (gc, no_taut, J2[0].copy()), 1: (gf, no_taut, J2[1].copy())}, fine=1,
                             loads=loads)
@@ -614,22 +643,24 @@ class CosseratModel(Model):
     # --- many solves at once ---------------------------------------------------------------------
     def solve_batch(self, displacements=None, tensions=None, *, tip_forces=None, tip_moments=None,
                     gravity=None) -> BatchResult:
-        """Many solves at once: tension-controlled rows in numba, in parallel over the batch.
+        """Many solves at once: every row in numba, in parallel over the batch.
 
-        Rows under pure tension control (tip loads and gravity allowed) are solved by
+        Rows under tension, pull or mixed control (tip loads and gravity allowed) are solved by
         :func:`._kernels.solve_rows`: chunks of consecutive rows in parallel, each row
-        warm-started from the previous one of its chunk, at the coarse and the nominal level
-        with the same error estimate as :meth:`solve`. A row goes through :meth:`solve` instead
-        (the full strategy: refinement, continuation, the whole plausibility gate and its
-        warnings) when it did not converge there, its error estimate exceeds the tolerance,
-        or its largest curvature makes a gate check or a warning possible (a wire folding,
-        a section turning past 180 deg, disks touching, a strain limit). Rows with pull
-        control use :meth:`solve` one by one, warm-started from the previous row.
+        warm-started from the previous one of its chunk (its solution, slack set and
+        Jacobians), at the coarse and the nominal level with the same error estimate and the
+        same slack-wire rules as :meth:`solve`. A row goes through :meth:`solve` instead (the
+        full strategy: cold start, refinement, continuation, the whole plausibility gate and
+        its warnings) when it was not settled there (Newton failed, the slack set cycled, the
+        levels disagree on it), its error estimate exceeds the tolerance, or its largest
+        curvature makes a gate check or a warning possible (a wire folding, a section turning
+        past 180 deg, disks touching, a strain limit). An actuated unguided wire sends the
+        whole batch through :meth:`solve` (which refuses it row by row).
         """
         cat = self.catheter
         D, T, F, M, g = batch_arrays(cat.wire_count, displacements, tensions, tip_forces, tip_moments, gravity)
         actuated_unguided = self._unguided[None, :] & (np.isfinite(D) | (np.nan_to_num(T) > 0))
-        if np.any(np.isfinite(D)) or np.any(actuated_unguided):
+        if np.any(actuated_unguided):
             return super().solve_batch(displacements, tensions, tip_forces=tip_forces, tip_moments=tip_moments,
                                        gravity=gravity)
         if g is not None and cat.backbone.mass_per_length is None:
@@ -638,11 +669,16 @@ class CosseratModel(Model):
 
         start = time.perf_counter()
         B = D.shape[0]
+        n = cat.wire_count
         lay = self.layout
-        opts = self.options
+        held = np.isfinite(D)
+        pulled_rows = np.any(held, axis=1)
         T = np.nan_to_num(T)  # free wires carry no tension
 
         def row(b: int) -> Actuation:
+            if pulled_rows[b]:
+                return Actuation(displacements=D[b], tensions=np.where(held[b], np.nan, T[b]), tip_force=F[b],
+                                 tip_moment=M[b], gravity=g)
             return Actuation(tensions=T[b], tip_force=F[b], tip_moment=M[b], gravity=g)
 
         if g is not None:
@@ -656,39 +692,51 @@ class CosseratModel(Model):
         if g is not None:
             v = v + (0.5 * (cat.length - lay.s0) ** 2 * f + (lay.disk_lever[:, None] * point).sum(axis=0))[None, :]
         X0 = np.column_stack([M[:, 0] - v[:, 1], M[:, 1] + v[:, 0], M[:, 2]])
-        plan_c, plan_f = self.plan(0), self.plan(1)
-        out = K.row_outputs(B, cat.wire_count, len(cat.sections))
-        status, tip_p, tip_R, sec_R, strain = out.status, out.tip_position, out.tip_rotation, \
-            out.section_rotations, out.strain
+        mode = np.where(held, K.PULL_CONTROL, K.TENSION_CONTROL).astype(np.int64)
+        command = np.where(held, D, T)
+        cold = np.zeros((B, n))
+        if np.any(pulled_rows):
+            # the cold start's tensions of a pulled row, as _cold_tensions (constant curvature)
+            from ..constant_curvature import ConstantCurvatureModel
+
+            sub = np.flatnonzero(pulled_rows)
+            cc = ConstantCurvatureModel(cat).solve_batch(displacements=D[sub], tensions=np.where(held[sub], np.nan, T[sub]))
+            cold[sub] = np.nan_to_num(np.asarray(cc.tensions, dtype=float))
+        # what the sweep predictor compares: the commands (pulls as equivalent tensions), the
+        # tip force, the tip moment
+        scaled = np.where(held, D * self._pull_scale[None, :], T)
+        loads = np.ascontiguousarray(np.hstack([scaled[:, lay.order], y_start[:, 12:15], M]))
+        rows = K.Rows(x0=X0, mode=mode, command=command, cold=cold, y_start=y_start, m_tip=M, loads=loads)
+        out = K.row_outputs(B, n, len(cat.sections))
         no_samples, no_J2 = K.no_last_row_outputs()
-        T_sorted = np.ascontiguousarray(T[:, lay.order])
+        rod = self._kernel_rod(f, point)
+        coarse, fine, detail = self._kernel_levels()
+        settings = self._kernel_settings(True)
+        warm = K.no_warm(n)
 
         def run(first: int, last: int) -> None:
-            K.solve_rows(X0, T_sorted, y_start, M, first, last, opts.tolerance, opts.max_iterations,
-                         opts.pose_tolerance * cat.length, cat.length, lay.span_len, lay.span_rigid,
-                         lay.span_nw, point, self._kse, self._kbt, f, lay.offsets, plan_c.span_steps,
-                         plan_c.span_row, plan_f.span_steps, plan_f.span_row, plan_f.rows,
-                         plan_f.section_rows, plan_f.row_tendons, plan_f.row_skip,
-                         cat.backbone.outer_radius, *out, False, self._zero3, self._zero3, self._eye3,
-                         self._eye3, no_samples, no_J2, True)
+            K.solve_rows(rows, rod, coarse, fine, detail, settings, first, last, warm, out, no_samples, no_J2)
 
         in_parallel(run, B)
         elapsed = time.perf_counter() - start
+        status, tip_p, sec_R, strain = out.status, out.tip_position, out.section_rotations, out.strain
+        tau = np.where(np.isfinite(out.tensions), out.tensions, 0.0)
         lengths = out.lengths[:, lay.position] + lay.s0
         redo = (status != 2) | ~np.all(np.isfinite(tip_p), axis=1) | ~np.all(lengths > 0, axis=1)
-        redo |= self._batch_needs_full_gate(strain, T, tip_p)
+        redo |= self._batch_needs_full_gate(strain, tau, tip_p)
         # per-section bends from the frames at the section ends (base frame = identity)
         prev = np.concatenate([np.broadcast_to(np.eye(3), (B, 1, 3, 3)), sec_R[:, :-1]], axis=1)
         from ...geometry import bend_from_rotation
 
         theta, beta = bend_from_rotation(np.einsum("bkji,bkjl->bkil", prev, sec_R))
         shortening = self._straight[None, :] - lengths
-        out = dict(
-            tip_positions=tip_p, tip_rotations=tip_R, bending_angles=theta, bending_directions=beta,
-            tensions=T.copy(), displacements=shortening + self._compliance[None, :] * T,
+        slack = held & ~out.taut
+        tau = np.where(slack, 0.0, tau)
+        result = dict(
+            tip_positions=tip_p, tip_rotations=out.tip_rotation, bending_angles=theta, bending_directions=beta,
+            tensions=tau, displacements=np.where(held, D, shortening + self._compliance[None, :] * tau),
             wire_lengths=lengths, max_strain=strain, solve_time=np.full(B, elapsed / max(B, 1)),
         )
-        slack = np.zeros((B, cat.wire_count), dtype=bool)
         converged = np.ones(B, dtype=bool)
         reasons = [""] * B
         warnings: list[tuple[str, ...]] = [()] * B
@@ -707,15 +755,15 @@ class CosseratModel(Model):
                 if shape is not None and shape.info.converged:
                     previous = shape
             sub = BatchResult.from_shapes(self.name, shapes, cat, why)
-            for key in out:
-                out[key][again] = getattr(sub, key)
+            for key in result:
+                result[key][again] = getattr(sub, key)
             slack[again] = sub.slack
             converged[again] = sub.converged
             for j, b in enumerate(again):
                 reasons[b] = sub.reasons[j]
                 warnings[b] = sub.warnings[j]
         return BatchResult(model=self.name, slack=slack, converged=converged, reasons=tuple(reasons),
-                           warnings=tuple(warnings), **out)
+                           warnings=tuple(warnings), **result)
 
     def _batch_needs_full_gate(self, strain, T, tip_p) -> NDArray[np.bool_]:
         """Rows whose largest curvature makes a gate check or a warning possible (they are
