@@ -3,7 +3,9 @@
 Targets (issue "one solve strategy", this 2-core machine):
 - public ``solve()`` including the Shape: median <= 0.25 ms over the two-segment robot's 34
   load cases (tendon tensions, tip forces and moments; :mod:`benchmarks._cases`);
-- ``solve_batch``: >= 10,000 solves/s on ``two_section`` (a 10,000-row tension sweep).
+- ``solve_batch``: >= 10,000 solves/s on ``two_section`` (a 10,000-row tension sweep), and the
+  same under pull control and mixed control (issue 20: the pulls the tension sweep needs on
+  wires 1 and 5; mixed: those pulls with wires 2 and 6 under tension).
 The cost of the error control is the difference to ``error_control=False`` (one level only).
 Everything is a real solve to the same tolerances; the plausibility gate is included.
 """
@@ -74,6 +76,19 @@ def run() -> list[dict]:
     rows.append({"name": "cosserat two_section solve_batch, per solve",
                  "median_ms": per * 1e3, "target_ms": 0.1,
                  "note": f"{1 / per:,.0f} solves/s (target 10,000/s); {int(res.converged.sum())}/{B} converged"})
+    D = np.full_like(T, np.nan)
+    D[:, [0, 4]] = res.displacements[:, [0, 4]]
+    T_mixed = np.where(np.isnan(D), T, np.nan)
+    T_mixed[:, [2, 3]] = np.nan
+    for label, kw in (("pull control", dict(displacements=D)),
+                      ("mixed control", dict(displacements=D, tensions=T_mixed))):
+        model.solve_batch(tip_forces=F[:64], **{k: v[:64] for k, v in kw.items()})
+        t0 = time.perf_counter()
+        got = model.solve_batch(tip_forces=F, **kw)
+        per = (time.perf_counter() - t0) / B
+        rows.append({"name": f"cosserat two_section solve_batch, {label}, per solve",
+                     "median_ms": per * 1e3, "target_ms": 0.1,
+                     "note": f"{1 / per:,.0f} solves/s (target 10,000/s); {int(got.converged.sum())}/{B} converged"})
     act = cases[0]
     shape = model.solve(act)
     rows.append({"name": "cosserat two_section jacobian (exact)",

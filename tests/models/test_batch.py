@@ -62,3 +62,38 @@ def test_batch_input_is_checked_for_the_whole_batch():
         model.solve_batch(tensions=[[1.0, 0.0]])
     with pytest.raises(ac.ModelInputError, match="different batch sizes"):
         model.solve_batch(tensions=np.zeros((3, 3)), tip_forces=np.zeros((2, 3)))
+
+
+def test_cosserat_pull_and_mixed_rows_run_in_the_kernel_and_equal_single_solves(monkeypatch):
+    """Pull and mixed control go through the batch kernel (warm-started rows, the strategy's
+    slack-wire rules): each row is the single solve of that row to 1e-9 m, slack flags
+    included (wire 3 is let out late in the sweep and goes slack), and no row needs the full
+    strategy here."""
+    model = ac.get_model("cosserat", "two_section")
+    n = model.catheter.wire_count
+    B = 24
+    D = np.full((B, n), np.nan)
+    D[:, 0] = np.linspace(0.2e-3, 2.0e-3, B)
+    D[:, 2] = np.linspace(0.6e-3, -1.5e-3, B)
+    T = np.full((B, n), np.nan)
+    T[:, 1] = np.linspace(0.0, 0.3, B)  # mixed: wire 2 under tension control
+    T[:, 4] = 0.2
+    singles = [model.solve(ac.Actuation(displacements=D[b], tensions=T[b])) for b in range(B)]
+    calls = []
+    solve = type(model).solve
+    monkeypatch.setattr(type(model), "solve", lambda self, *a, **k: calls.append(1) or solve(self, *a, **k))
+    batch = model.solve_batch(displacements=D, tensions=T)
+    assert not calls  # every row settled in the kernel
+    slack = [s.wire_slack[2] for s in singles]
+    assert any(slack) and not all(slack)
+    for b, single in enumerate(singles):
+        assert batch.converged[b] == single.info.converged
+        np.testing.assert_array_equal(batch.slack[b], single.wire_slack)
+        np.testing.assert_allclose(batch.tip_positions[b], single.tip_position, atol=1e-9)
+        np.testing.assert_allclose(batch.tip_rotations[b], single.tip_rotation, atol=1e-8)
+        np.testing.assert_allclose(batch.bending_angles[b], single.bending_angles, atol=1e-8)
+        np.testing.assert_allclose(batch.wire_lengths[b], single.wire_lengths, atol=1e-9)
+        np.testing.assert_allclose(batch.displacements[b], single.wire_displacements, atol=1e-9)
+        np.testing.assert_allclose(batch.tensions[b], single.wire_tensions, atol=1e-7)
+        assert batch.max_strain[b] == pytest.approx(single.max_strain, rel=1e-6)
+        assert batch.warnings[b] == single.info.warnings
