@@ -117,6 +117,9 @@ from . import _kernels as K
 from ._plan import Layout, Plan, make_layout, make_plan
 from ._problem import CosseratProblem
 
+# the batch kernel's control codes are the Actuation's (control.mode goes to it unchanged)
+assert (K.PULL_CONTROL, K.TENSION_CONTROL) == (DISPLACEMENT, TENSION)
+
 __all__ = ["CosseratModel", "CosseratOptions", "FastResult"]
 
 
@@ -253,6 +256,7 @@ class CosseratModel(Model):
                                           rigid=opts.disks == "rigid", disk_mass=opts.disk_mass)
         self._plans: dict[int, Plan] = {}
         self._levels: tuple[K.Level, K.Level, K.Detail] | None = None  # the two kernel levels
+        self._fast_structs: tuple | None = None  # the fast lane's fixed kernel arguments
         self.nominal_steps = self.plan(1).steps_total
         coarse_total = self.plan(0).steps_total
         self.max_level = max(1, int(math.floor(math.log2(max(opts.max_steps / max(coarse_total, 1), 2.0)))))
@@ -437,22 +441,26 @@ class CosseratModel(Model):
         lay = self.layout
         n = cat.wire_count
         tau = np.where(control.tensioned, control.value, 0.0)
-        f, point, y0 = self._loads(actuation)
-        rows = K.Rows(x0=self._straight_moment(actuation, 1.0)[None, :],
-                      mode=np.where(control.tensioned, K.TENSION_CONTROL, K.FREE_WIRE).astype(np.int64)[None, :],
-                      command=tau[None, :], cold=np.zeros((1, n)), y_start=y0[None, :],
-                      m_tip=actuation.tip_moment[None, :], loads=np.zeros((1, 0)))
+        _, _, y0 = self._loads(actuation)
+        # what does not change from solve to solve is built once (a call's Python work is a
+        # good part of a 0.3 ms solve): the rod without gravity, the levels, the settings
+        fixed = self._fast_structs
+        if fixed is None:
+            fixed = (self._kernel_rod(self._zero3, self._zero_points), *self._kernel_levels(),
+                     self._kernel_settings(False), K.no_warm(n), np.zeros((1, n)), np.zeros((1, 0)))
+            self._fast_structs = fixed
+        rod, coarse, fine, detail, settings, no_warm, no_cold, no_loads = fixed
+        # no wire is pull-controlled here: control.mode is TENSION (= K.TENSION_CONTROL) or FREE
+        rows = K.Rows(self._straight_moment(actuation, 1.0)[None, :], control.mode.astype(np.int64)[None, :],
+                      tau[None, :], no_cold, y0[None, :], actuation.tip_moment[None, :], no_loads)
         out = K.row_outputs(1, n, len(cat.sections))
         samples, J_out = K.last_row_outputs(self.plan(1).rows, n)
+        warm_row = no_warm
         if g_c is not None:
             warm_row = K.WarmRow(True, np.ascontiguousarray(g_c, dtype=np.float64),
                                  np.ascontiguousarray(g_f, dtype=np.float64), np.ascontiguousarray(J_c),
-                                 np.ascontiguousarray(J_f), np.zeros(n, dtype=np.bool_))
-        else:
-            warm_row = K.no_warm(n)
-        coarse, fine, detail = self._kernel_levels()
-        K.solve_rows(rows, self._kernel_rod(f, point, actuation.wire_compliances), coarse, fine, detail,
-                     self._kernel_settings(False), 0, 1, warm_row, out, samples, J_out)
+                                 np.ascontiguousarray(J_f), no_warm.taut)
+        K.solve_rows(rows, rod, coarse, fine, detail, settings, 0, 1, warm_row, out, samples, J_out)
         J2 = J_out[:, :3, :3]
         if out.status[0] != 2:
             return None
