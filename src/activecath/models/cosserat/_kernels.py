@@ -267,19 +267,23 @@ def residual(
 
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _newton_solve(x0, J0, near, tol, max_it, tensions, unknown, y_start, level, rod, m_tip,
-                  target, compliance, straight, pull_scale, samples_a, samples_b, record):
+                  target, compliance, straight, pull_scale, samples_a, samples_b):
     """The shared Newton (:mod:`.._newton`) on :func:`residual`, driven inside numba.
 
     ``unknown`` (sorted wire positions) with ``target``, ``compliance``, ``straight`` and
     ``pull_scale`` per unknown: the taut pull-controlled wires and their pull rows of the
     residual (all empty under tension control). Samples of the accepted iterate end in
     ``samples_a`` or ``samples_b`` (two buffers: a trial point never overwrites the accepted
-    one); returns (x, J, code, iterations, evaluations, y_end, lengths, which buffer holds the
-    accepted samples). The evaluations come packed as ``evaluations + 10**6 * evaluations with
-    the Jacobian``. Not inlined: the two levels share one compiled copy of the rod.
+    one; empty buffers: no samples); returns (x, J, code, iterations, evaluations, y_end,
+    lengths, which buffer holds the accepted samples). The evaluations come packed as
+    ``evaluations + 10**6 * evaluations with the Jacobian``. Inlined into its one call site
+    (:func:`_solve_level`, itself called once per row for both levels): one copy of the rod's
+    code to compile. A flag is derived from the buffers rather than passed: numba compiles a
+    function once per literal argument value.
     """
+    record = samples_a.shape[0] > 0
     x, xt, dx, r, J, fs, ist = NK.new_workspace(x0.shape[0])
     want = NK.begin(x0, J0, near, tol, max_it, x, xt, dx, r, J, fs, ist)
     y_acc = y_start.copy()
@@ -441,8 +445,8 @@ def _tensions(g, mode, command, taut, out):
             out[w] = 0.0
 
 
-@njit(cache=True, error_model="numpy")
-def _solve_level(g0, taut0, J0, near, b, rows, rod, level, settings, samples_a, samples_b, record, tally):
+@njit(cache=True, error_model="numpy", inline="always")
+def _solve_level(g0, taut0, J0, near, b, rows, rod, level, settings, samples_a, samples_b, tally):
     """One row at one resolution level: Newton with the slack set decided on the way.
 
     The rules of :func:`.._strategy.active_set` (:func:`.._strategy_kernels.slack_step`),
@@ -517,8 +521,7 @@ def _solve_level(g0, taut0, J0, near, b, rows, rod, level, settings, samples_a, 
         J_start = J if (J.shape[0] == 3 + nu and J.shape[1] == 3 + nu) else empty_J
         x, Jn, code, it, ev, y, lengths, kept = _newton_solve(
             x0, J_start, near_now, settings.tolerance, settings.max_iterations, tau_sorted, unknown,
-            rows.y_start[b], level, rod, rows.m_tip[b], target, comp, straight, ks, samples_a, samples_b,
-            record)
+            rows.y_start[b], level, rod, rows.m_tip[b], target, comp, straight, ks, samples_a, samples_b)
         tally[0] += it
         tally[1] += ev
         g_new = g.copy()
@@ -653,33 +656,45 @@ def solve_rows(rows, rod, coarse, fine, detail, settings, first, last, warm, out
                 g0[3 + w] = 0.0
         tally[0] = 0
         tally[1] = 0
-        ok1, g1, taut1, J1, y1, l1, k1 = _solve_level(g0, taut0, J0, near, b, rows, rod, coarse, settings,
-                                                       sc, sc, False, tally)
+        # both levels through one call site (one compiled copy of the rod's Newton): the
+        # coarse level from the start above, then the fine level from the coarse solution
+        # moved by the previous row's offset between the levels (when the slack sets agree),
+        # else from the coarse solution and its Jacobian
+        ok1 = False
+        g1, taut1, J1, y1 = g0, taut0, J0, np.zeros(STATE_SIZE)
+        ok2 = False
+        g2, taut2, J2, y2, l2, k2 = g0, taut0, J0, y1, np.zeros(nw), 0
+        g_start, taut_start, J_start, near_start = g0, taut0, J0, near
+        for lv in range(2):
+            level = coarse if lv == 0 else fine
+            buf_a = sc if lv == 0 else sa
+            buf_b = sc if lv == 0 else sb
+            ok, g, taut, J, y, lengths, k = _solve_level(g_start, taut_start, J_start, near_start, b, rows, rod,
+                                                        level, settings, buf_a, buf_b, tally)
+            if lv == 1:
+                ok2, g2, taut2, J2, y2, l2, k2 = ok, g, taut, J, y, lengths, k
+                break
+            ok1, g1, taut1, J1, y1 = ok, g, taut, J, y
+            if not ok1:
+                break
+            g_start, taut_start, J_start, near_start = g1.copy(), taut1, J1, True
+            if have:
+                same = True
+                for w in range(nw):
+                    same = same and taut1[w] == taut_prev[w]
+                if same and Jf.shape[0] == J1.shape[0]:
+                    for a in range(n_g):
+                        g_start[a] = gf_prev[a] + (g1[a] - gc_prev[a])
+                    J_start = Jf
+        out.iterations[b] = tally[0]
+        out.evaluations[b] = tally[1]
         for a in range(n_g):
             out.xc[b, a] = g1[a]
         if not ok1:
             out.status[b] = 0
-            out.iterations[b] = tally[0]
-            out.evaluations[b] = tally[1]
             have = False
             have2 = False
             continue
-        # the fine level: the previous row's fine solution moved by this row's coarse change
-        # (when the slack sets agree), else the coarse solution and its Jacobian
-        g0f = g1.copy()
-        J0f = J1
-        if have:
-            same = True
-            for w in range(nw):
-                same = same and taut1[w] == taut_prev[w]
-            if same and Jf.shape[0] == J1.shape[0]:
-                for a in range(n_g):
-                    g0f[a] = gf_prev[a] + (g1[a] - gc_prev[a])
-                J0f = Jf
-        ok2, g2, taut2, J2, y2, l2, k2 = _solve_level(g0f, taut1, J0f, True, b, rows, rod, fine, settings,
-                                                       sa, sb, True, tally)
-        out.iterations[b] = tally[0]
-        out.evaluations[b] = tally[1]
         for a in range(n_g):
             out.xf[b, a] = g2[a]
         agree = ok2
