@@ -28,12 +28,29 @@ from pathlib import Path
 
 from .design import Catheter
 
-__all__ = ["load"]
+__all__ = ["CACHE_ENV", "cache_dir", "load"]
+
+#: Environment variable naming the cache directory (default: the platform's user cache
+#: directory for ``activecath``, e.g. ``~/.cache/activecath`` on Linux).
+CACHE_ENV = "ACTIVECATH_CACHE_DIR"
 
 #: Sources that decide the Catheter a design file gives (relative to the package).
 _SOURCES = ("config.py", "design.py", "units.py", "_design_cache.py")
 #: Bumped when the stored layout changes in a way the source hash would not show.
 _FORMAT = 1
+
+
+def cache_dir() -> Path:
+    """Where activecath keeps data it can rebuild (stored designs, the IK's start tables):
+    ``$ACTIVECATH_CACHE_DIR`` when set, else the platform's user cache directory
+    (``platformdirs.user_cache_dir("activecath")``). Here, in a module that imports only the
+    design's dataclasses, so that reading a stored design costs no numba import."""
+    given = os.environ.get(CACHE_ENV, "").strip()
+    if given:
+        return Path(given).expanduser()
+    from platformdirs import user_cache_dir
+
+    return Path(user_cache_dir("activecath", appauthor=False))
 
 
 @lru_cache(maxsize=1)
@@ -66,8 +83,6 @@ def _source(design: str | os.PathLike[str]) -> tuple[str, bytes] | None:
 
 
 def _entry(source: str, raw: bytes) -> Path:
-    from ._ik_seeds import cache_dir
-
     digest = hashlib.sha256(_code_version().encode())
     digest.update(source.encode())
     digest.update(b"\0")

@@ -24,15 +24,13 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
+from ._design_cache import CACHE_ENV, cache_dir  # one cache directory for everything rebuilt
 from ._ik_step import bounded_steps
 from .design import Catheter
 
 __all__ = ["CACHE_ENV", "SeedTable", "bend_per_tension", "build_seed_table", "cache_dir",
            "constant_curvature_model", "seed_table", "table_key"]
 
-#: Environment variable naming the cache directory (default: the platform's user cache
-#: directory for ``activecath``, e.g. ``~/.cache/activecath`` on Linux).
-CACHE_ENV = "ACTIVECATH_CACHE_DIR"
 #: Bumped when the table's layout or its construction changes in a way the source hash of
 #: :data:`_SOURCES` would not show.
 TABLE_FORMAT = 1
@@ -132,17 +130,6 @@ def seed_table(catheter: Catheter, upper: tuple[float, ...]) -> SeedTable:
 
 
 # --- the cache ---------------------------------------------------------------------------------
-def cache_dir() -> Path:
-    """Where activecath keeps data it can rebuild: ``$ACTIVECATH_CACHE_DIR`` when set, else
-    the platform's user cache directory (``platformdirs.user_cache_dir("activecath")``)."""
-    given = os.environ.get(CACHE_ENV, "").strip()
-    if given:
-        return Path(given).expanduser()
-    from platformdirs import user_cache_dir
-
-    return Path(user_cache_dir("activecath", appauthor=False))
-
-
 def _design_fields(value: object) -> object:
     """A nested, order-preserving structure of ``value`` for hashing: dataclasses by their
     compared fields (those with ``compare=False``, such as the file a design was read from, do
