@@ -547,9 +547,8 @@ class CosseratModel(Model):
         # RK4 keeps R orthonormal only to its truncation error (error-controlled, so small):
         # report the nearest rotation, one Newton-Schulz step R (3 I - R^T R) / 2 (the error
         # squares: 1e-7 -> 1e-14)
-        # (matmul on the stack of 3x3s: a third faster than einsum at this size)
-        gram = raw.transpose(0, 2, 1) @ raw
-        rotations = 0.5 * (raw @ (3.0 * self._eye3 - gram))
+        gram = np.einsum("nji,njk->nik", raw, raw)
+        rotations = 0.5 * np.einsum("nij,njk->nik", raw, 3.0 * np.eye(3) - gram)
         held = control.displaced
         tau = np.where(slack, 0.0, tau)
         shortening = self._straight - wire_lengths
