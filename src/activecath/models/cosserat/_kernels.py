@@ -573,8 +573,21 @@ def _solve_level(g0, taut0, J0, near, b, rows, rod, level, settings, samples_a, 
     return True, g, taut, Jn, y, lengths, kept
 
 
+def solve_rows(rows: Rows, rod: Rod, coarse: Level, fine: Level, detail: Detail, settings: Settings, first: int,
+               last: int, warm: WarmRow, out: RowOutputs, samples_out: np.ndarray, J_out: np.ndarray) -> None:
+    """Rows ``first .. last-1`` (tension, pull or mixed control) by :func:`_solve_rows`.
+
+    The structs go to numba as plain tuples and become the named ones again inside: numba
+    types a NamedTuple argument in Python on every call (about 8 us, of a 0.3 ms single
+    solve), a plain tuple in its C dispatcher.
+    """
+    _solve_rows(tuple(rows), tuple(rod), tuple(coarse), tuple(fine), tuple(detail), tuple(settings), first, last,
+                tuple(warm), tuple(out), samples_out, J_out)
+
+
 @njit(cache=True, error_model="numpy", nogil=True)
-def solve_rows(rows, rod, coarse, fine, detail, settings, first, last, warm, out, samples_out, J_out):
+def _solve_rows(rows_t, rod_t, coarse_t, fine_t, detail_t, settings_t, first, last, warm_t, out_t, samples_out,
+                J_out):
     """Rows ``first .. last-1`` (tension, pull or mixed control), error-controlled over two levels.
 
     Each row starts from the previous row's solutions, slack sets and Jacobians (a sweep's
@@ -594,6 +607,8 @@ def solve_rows(rows, rod, coarse, fine, detail, settings, first, last, warm, out
     solve instead. ``samples_out`` (rows, 18), when not empty, receives the last row's fine
     samples and ``J_out`` (2, n, n) its coarse and fine Jacobians (n = 3 + its taut wires).
     """
+    rows, rod, coarse, fine = Rows(*rows_t), Rod(*rod_t), Level(*coarse_t), Level(*fine_t)
+    detail, settings, warm, out = Detail(*detail_t), Settings(*settings_t), WarmRow(*warm_t), RowOutputs(*out_t)
     nw = rod.position.shape[0]
     n_g = 3 + nw
     sa = np.zeros((detail.rows, STATE_SIZE))
