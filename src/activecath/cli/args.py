@@ -115,9 +115,9 @@ def compile_notice():
 
 
 def load_design_arg(design: str):
-    from ..design.files import load_design
+    from ..design.cache import load  # load_design without importing pydantic when stored
 
-    return load_design(design)
+    return load(design)
 
 
 def model_from_args(args: argparse.Namespace, cat):
