@@ -21,8 +21,6 @@ started from its previous row.
 
 from __future__ import annotations
 
-from typing import NamedTuple
-
 import numpy as np
 from numba import njit
 
@@ -34,137 +32,23 @@ from .._rod_kernels import STATE_SIZE, integrate_spans
 __all__ = ["Detail", "Level", "Rod", "RowOutputs", "Rows", "Settings", "WarmRow", "last_row_outputs",
            "no_last_row_outputs", "no_warm", "residual", "row_outputs", "shoot", "solve_rows"]
 
-#: base-moment unknowns of the shooting problem (m(s0) has three components)
-MOMENT_UNKNOWNS = 3
-#: ``Rows.mode`` per wire, as :data:`..base.DISPLACEMENT` and :data:`..base.TENSION`
-FREE_WIRE, PULL_CONTROL, TENSION_CONTROL = 0, 1, 2
-
-
-class Rod(NamedTuple):
-    """The level-independent rod and wires of :func:`solve_rows` (wires sorted where the
-    integrator wants them, ``position``: design index -> sorted; per-wire data in design order)."""
-
-    span_len: np.ndarray
-    span_rigid: np.ndarray
-    span_nw: np.ndarray
-    point_force: np.ndarray  # (n_spans, 3), N, at each span's end
-    kse: np.ndarray
-    kbt: np.ndarray
-    f: np.ndarray  # (3,) distributed force, N/m
-    offsets: np.ndarray  # (n_wires, 3) sorted
-    position: np.ndarray  # (n_wires,) int64
-    straight: np.ndarray  # wire length inside the catheter beyond s0, straight, m (design order)
-    compliance: np.ndarray  # m/N (design order)
-    pull_scale: np.ndarray  # N/m (design order)
-    radius: float  # backbone outer radius, m (the bending strain)
-    lever: float  # catheter length, m (residual scale and rotation error weight)
-
-
-class Level(NamedTuple):
-    """One resolution level's steps per span and the sample row of each span's start."""
-
-    span_steps: np.ndarray
-    span_row: np.ndarray
-
-
-class Detail(NamedTuple):
-    """The fine level's sample rows: how many, the section ends, wires present, rows skipped
-    by the strain maximum."""
-
-    rows: int
-    section_rows: np.ndarray
-    row_tendons: np.ndarray
-    row_skip: np.ndarray
-
-
-class Rows(NamedTuple):
-    """The batch: per row b, the straight-rod base moment ``x0`` (3), each wire's control
-    ``mode`` (:data:`FREE_WIRE`, :data:`PULL_CONTROL`, :data:`TENSION_CONTROL`) and ``command``
-    (N or m), the cold tensions for held wires ``cold`` (N), the start state ``y_start`` (18),
-    the tip moment ``m_tip`` (3) and the loads ``loads`` the sweep predictor compares."""
-
-    x0: np.ndarray
-    mode: np.ndarray
-    command: np.ndarray
-    cold: np.ndarray
-    y_start: np.ndarray
-    m_tip: np.ndarray
-    loads: np.ndarray
-
-
-class Settings(NamedTuple):
-    tolerance: float  # Newton, residual max-norm, N
-    max_iterations: int
-    pose_tolerance: float  # m, the error estimate's bound
-    with_strain: bool
-
-
-class WarmRow(NamedTuple):
-    """A previous solve to start the first row from (``have`` False: none): guesses (3 +
-    n_wires: base moment, every wire's tension) and Jacobians at the coarse and fine levels and
-    the taut held wires."""
-
-    have: bool
-    gc: np.ndarray
-    gf: np.ndarray
-    Jc: np.ndarray
-    Jf: np.ndarray
-    taut: np.ndarray
-
-
-class RowOutputs(NamedTuple):
-    """What :func:`solve_rows` writes per row; only :func:`row_outputs` sizes it.
-
-    Coarse and fine guesses (base moment, every wire's tension), status, iterations, packed
-    evaluations, error estimate, tip position and frame, section-end frames, wire path lengths
-    (sorted wires), largest bending strain, tensions and taut flags (design order).
-    """
-
-    xc: np.ndarray
-    xf: np.ndarray
-    status: np.ndarray
-    iterations: np.ndarray
-    evaluations: np.ndarray
-    estimate: np.ndarray
-    tip_position: np.ndarray
-    tip_rotation: np.ndarray
-    section_rotations: np.ndarray
-    lengths: np.ndarray
-    strain: np.ndarray
-    tensions: np.ndarray
-    taut: np.ndarray
-
-
-def row_outputs(rows: int, wire_count: int, section_count: int) -> RowOutputs:
-    """The output arrays of :func:`solve_rows` for ``rows`` rows (NaN until a row is solved)."""
-    nan = np.nan
-    n_g = MOMENT_UNKNOWNS + wire_count
-    return RowOutputs(
-        np.zeros((rows, n_g)), np.zeros((rows, n_g)), np.zeros(rows, np.int64),
-        np.zeros(rows, np.int64), np.zeros(rows, np.int64), np.full(rows, np.inf), np.full((rows, 3), nan),
-        np.full((rows, 3, 3), nan), np.full((rows, section_count, 3, 3), nan), np.full((rows, wire_count), nan),
-        np.full(rows, nan), np.full((rows, wire_count), nan), np.zeros((rows, wire_count), dtype=np.bool_),
-    )
-
-
-def last_row_outputs(fine_rows: int, wire_count: int) -> tuple[np.ndarray, np.ndarray]:
-    """``(samples_out, J_out)`` of :func:`solve_rows`: the last row's fine samples (fine_rows,
-    STATE_SIZE) and its coarse and fine Jacobians (2, n, n), n = 3 + n_wires (the leading
-    3 + taut block is written)."""
-    n = MOMENT_UNKNOWNS + wire_count
-    return np.empty((fine_rows, STATE_SIZE)), np.zeros((2, n, n))
-
-
-def no_last_row_outputs() -> tuple[np.ndarray, np.ndarray]:
-    """``(samples_out, J_out)`` for a batch that keeps none of the last row's detail."""
-    return np.empty((0, STATE_SIZE)), np.zeros((2, MOMENT_UNKNOWNS, MOMENT_UNKNOWNS))
-
-
-def no_warm(wire_count: int) -> WarmRow:
-    """A :class:`WarmRow` that says: start cold."""
-    n = MOMENT_UNKNOWNS + wire_count
-    return WarmRow(False, np.zeros(n), np.zeros(n), np.zeros((0, 0)), np.zeros((0, 0)),
-                   np.zeros(wire_count, dtype=np.bool_))
+from ._structs import (  # noqa: F401 (the kernels' layout structs, re-exported for the model)
+    FREE_WIRE,
+    MOMENT_UNKNOWNS,
+    PULL_CONTROL,
+    TENSION_CONTROL,
+    Detail,
+    Level,
+    Rod,
+    RowOutputs,
+    Rows,
+    Settings,
+    WarmRow,
+    last_row_outputs,
+    no_last_row_outputs,
+    no_warm,
+    row_outputs,
+)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -229,16 +113,22 @@ def shoot(
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def residual(
-    x, tensions, unknown, y_start, span_len, span_steps, span_rigid, span_nw, span_row,
-    point_force, kse, kbt, f, offsets, want_sens, samples, m_tip, lever, pull_target,
-    compliance, straight, pull_scale, span_factor,
-):
+def residual(x, tensions, unknown, y_start, geometry, level, loads, want_sens, samples, m_tip, lever, pull,
+             span_factor):
     """Scaled shooting residual and its Jacobian (see ``CosseratModel`` Notes for scaling).
 
     r[0:3] = (m(L) - m_tip) / lever (N); r[3 + q] = pull_scale[q] * (straight - path +
     compliance * tension - pull_target) for each unknown-tension wire q (N).
+
+    The arguments of :func:`shoot` come in tuples: ``geometry = (span_len, span_rigid,
+    span_nw, kse, kbt, offsets)`` (the rod and its sorted wires), ``level = (span_steps,
+    span_row)``, ``loads = (point_force, f)``; ``pull = (pull_target, compliance, straight,
+    pull_scale)`` of the unknown-tension wires.
     """
+    span_len, span_rigid, span_nw, kse, kbt, offsets = geometry
+    span_steps, span_row = level
+    point_force, f = loads
+    pull_target, compliance, straight, pull_scale = pull
     nu = unknown.shape[0]
     nw = offsets.shape[0]
     k = 3 + nu if want_sens else 0
@@ -297,10 +187,10 @@ def _newton_solve(x0, J0, near, tol, max_it, tensions, unknown, y_start, level, 
         buf = no_samples
         if record:
             buf = samples_a if free == 0 else samples_b
-        rt, Jt, yt, lt = residual(xt, tensions, unknown, y_start, rod.span_len, level.span_steps,
-                                  rod.span_rigid, rod.span_nw, level.span_row, rod.point_force, rod.kse,
-                                  rod.kbt, rod.f, rod.offsets, want, buf, m_tip, rod.lever, target,
-                                  compliance, straight, pull_scale, no_friction)
+        rt, Jt, yt, lt = residual(xt, tensions, unknown, y_start,
+                                  (rod.span_len, rod.span_rigid, rod.span_nw, rod.kse, rod.kbt, rod.offsets),
+                                  (level.span_steps, level.span_row), (rod.point_force, rod.f), want, buf, m_tip,
+                                  rod.lever, (target, compliance, straight, pull_scale), no_friction)
         code = NK.feed(rt, Jt, x, xt, dx, r, J, fs, ist)
         if ist[NK.I_ACCEPTED] == 1:
             for a in range(STATE_SIZE):

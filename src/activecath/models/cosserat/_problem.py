@@ -128,9 +128,9 @@ class CosseratProblem(Problem):
         tensions, unknown, y0, point, f, m_tip, target, comp, straight, ks = self._arguments(taut, scale)
         samples = np.empty((plan.rows, RK.STATE_SIZE))
         r, J, y, lengths_sorted = K.residual(
-            x, tensions, unknown, y0, lay.span_len, plan.span_steps, lay.span_rigid, lay.span_nw,
-            plan.span_row, point, m._kse, m._kbt, f, lay.offsets, want_jacobian, samples, m_tip,
-            m.catheter.length, target, comp, straight, ks, self.span_factor,
+            x, tensions, unknown, y0, (lay.span_len, lay.span_rigid, lay.span_nw, m._kse, m._kbt, lay.offsets),
+            (plan.span_steps, plan.span_row), (point, f), want_jacobian, samples, m_tip, m.catheter.length,
+            (target, comp, straight, ks), self.span_factor,
         )
         lengths = lengths_sorted[lay.position]
         return r, (J if want_jacobian else None), Evaluation(y=y, lengths=lengths, samples=samples)
