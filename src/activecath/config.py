@@ -28,8 +28,10 @@ Recordings (optional)
 ``wires[i].series_compliance_mm_per_n`` adds a compliance in series with the wire (a drive
 train, a sheath; ``Catheter.wire_compliances``); ``wires[i].zero_offset_mm`` is the recorded pull
 at which the wire is just straight (replays give the models ``pull - zero_offset``); the
-``[tracker]`` table (``rotation_vector_deg``, ``translation_mm``, ``marker_offset_mm``) says where a
-position tracker sees the tip (:class:`~activecath.design.Tracker`). ``activecath calibrate``
+``[tracker]`` table (``rotation_vector_deg``, ``translation_mm``, ``marker_offset_mm``,
+``latency_s``) says where and when a position tracker sees the tip
+(:class:`~activecath.design.Tracker`; a row measured at ``t`` responds to the recorded commands
+at ``t + latency_s``). ``activecath calibrate``
 fits them and writes them here.
 
 Limits (optional)
@@ -145,6 +147,8 @@ class TrackerSpec(_Strict):
                                    Field(min_length=3, max_length=3)] = [0.0, 0.0, 0.0]
     translation_mm: Annotated[list[Coordinate], Field(min_length=3, max_length=3)] = [0.0, 0.0, 0.0]
     marker_offset_mm: Annotated[float, Field(ge=-1000, le=1000, allow_inf_nan=False)] = 0.0
+    # a row measured at t responds to the recording's commands at t + latency_s (design.Tracker)
+    latency_s: Annotated[float, Field(ge=-60, le=60, allow_inf_nan=False)] = 0.0
 
 
 class DesignSpec(_Strict):
@@ -374,7 +378,7 @@ def _tracker(spec: TrackerSpec) -> Tracker:
 
     rotation = Rotation.from_rotvec(np.array(spec.rotation_vector_deg) * DEG).as_matrix()
     return Tracker(rotation=rotation, translation=np.array(spec.translation_mm) * MM,
-                   marker_offset=spec.marker_offset_mm * MM)
+                   marker_offset=spec.marker_offset_mm * MM, latency=spec.latency_s)
 
 
 def _tracker_dict(tracker: Tracker) -> dict[str, Any]:
@@ -383,7 +387,8 @@ def _tracker_dict(tracker: Tracker) -> dict[str, Any]:
     rotvec = Rotation.from_matrix(tracker.rotation).as_rotvec() / DEG
     return {"rotation_vector_deg": [_edge(v) for v in rotvec],
             "translation_mm": [_edge(v / MM) for v in tracker.translation],
-            "marker_offset_mm": _edge(tracker.marker_offset / MM)}
+            "marker_offset_mm": _edge(tracker.marker_offset / MM)} | (
+                {"latency_s": _edge(tracker.latency)} if tracker.latency != 0.0 else {})
 
 
 def _fraction(percent: float | None) -> float | None:

@@ -306,11 +306,16 @@ class Tracker:
         Base origin in the tracker's frame, m.
     marker_offset : float
         m, along the tip tangent (negative: inside the tip).
+    latency : float
+        s, the temporal registration of a recording: a row measured at time ``t`` is the
+        robot's response to the commands the recording holds at ``t + latency`` (positive: the
+        recorded commands lag the measured tip, i.e. the value written with a row is stale).
     """
 
     rotation: NDArray[np.float64] = field(default_factory=lambda: np.eye(3))
     translation: NDArray[np.float64] = field(default_factory=lambda: np.zeros(3))
     marker_offset: float = 0.0
+    latency: float = 0.0
 
     def __post_init__(self) -> None:
         R = np.array(self.rotation, dtype=np.float64)
@@ -320,6 +325,7 @@ class Tracker:
                  "tracker rotation must be a proper rotation (orthonormal, det +1)")
         _require(t.shape == (3,) and np.all(np.isfinite(t)), "tracker translation must be 3 finite numbers")
         _require(math.isfinite(self.marker_offset), f"marker_offset must be finite, got {self.marker_offset!r}")
+        _require(math.isfinite(self.latency), f"tracker latency must be finite, got {self.latency!r}")
         R.setflags(write=False)
         t.setflags(write=False)
         object.__setattr__(self, "rotation", R)
@@ -328,10 +334,10 @@ class Tracker:
     def __eq__(self, other: object) -> bool:
         return (isinstance(other, Tracker) and np.array_equal(self.rotation, other.rotation)
                 and np.array_equal(self.translation, other.translation)
-                and self.marker_offset == other.marker_offset)
+                and self.marker_offset == other.marker_offset and self.latency == other.latency)
 
     def __hash__(self) -> int:
-        return hash((self.rotation.tobytes(), self.translation.tobytes(), self.marker_offset))
+        return hash((self.rotation.tobytes(), self.translation.tobytes(), self.marker_offset, self.latency))
 
     def markers_from_tips(self, positions: NDArray[np.float64], rotations: NDArray[np.float64]) -> NDArray[np.float64]:
         """Marker positions in the tracker's frame, m, shape (n, 3), from tip poses in the base

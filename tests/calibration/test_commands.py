@@ -75,6 +75,16 @@ def test_time_going_backwards_exit_2(capsys, tmp_path):
     assert code == 2 and "time must not go backwards" in err
 
 
+def test_latency_without_time_exit_2(capsys, tmp_path):
+    design = tmp_path / "late.toml"
+    design.write_text(SMALL.read_text() + "\n[tracker]\nlatency_s = 0.2\n")
+    rec = tmp_path / "no_time.csv"
+    rec.write_text("pull_1_mm\n0\n1\n")
+    code, out, err = run(capsys, "replay", design, rec, "--out", tmp_path / "out", "--json")
+    assert code == 2 and "latency_s = 0.2 needs the recording's time_s" in err and err.count("\n") == 1
+    assert out == "" and not (tmp_path / "out").exists()
+
+
 def test_calibrate_without_tips_exit_2(capsys, tmp_path):
     rec = tmp_path / "no_tips.csv"
     rec.write_text("pull_1_mm\n0\n1\n")

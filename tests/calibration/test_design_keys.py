@@ -19,7 +19,9 @@ def _design(**extra):
 def test_keys_in_si_and_round_trip(tmp_path):
     cat = catheter_from_dict(_design(wire={"series_compliance_mm_per_n": 0.5, "zero_offset_mm": -1.25},
                                      tracker={"rotation_vector_deg": [0.0, 0.0, 90.0],
-                                              "translation_mm": [1.0, 2.0, 3.0], "marker_offset_mm": 8.0}))
+                                              "translation_mm": [1.0, 2.0, 3.0], "marker_offset_mm": 8.0,
+                                              "latency_s": 0.25}))
+    assert cat.tracker.latency == 0.25
     assert cat.wires[0].series_compliance == pytest.approx(0.5e-3)
     assert cat.wires[0].zero_offset == pytest.approx(-1.25e-3)
     assert cat.wire_compliances[0] == pytest.approx(0.5e-3)  # inextensible wire: the series part alone
@@ -40,6 +42,8 @@ def test_keys_in_si_and_round_trip(tmp_path):
     ({"tracker": {"translation_mm": [1.0, 2.0]}}, r"tracker.translation_mm"),
     ({"tracker": {"marker_offset_mm": "8"}}, r"tracker.marker_offset_mm"),
     ({"tracker": {"scale": 1.0}}, r"tracker.scale: unknown key"),
+    ({"tracker": {"latency_s": float("inf")}}, r"tracker.latency_s"),
+    ({"tracker": {"latency_s": 100.0}}, r"tracker.latency_s"),
 ])
 def test_bad_keys_are_one_line_errors(extra, match):
     with pytest.raises(DesignError, match=match) as info:

@@ -1,8 +1,8 @@
 """Calibration recovers the parameters of a synthetic recording made with known ones.
 
 The recording is the model's own replay of a design with known registration, marker offset,
-zero offsets, compliance and friction (a valid identifiability test: the fit starts elsewhere
-and must find them again). The JSON, report and calibrated design are checked on the way.
+latency (temporal registration), zero offsets, compliance and friction (a valid
+identifiability test: the fit starts elsewhere and must find them again). The JSON, report and calibrated design are checked on the way.
 """
 
 from __future__ import annotations
@@ -22,7 +22,11 @@ from activecath.design import Tracker, replace
 
 DESIGN = Path(__file__).parents[1] / "data" / "one_section_friction.toml"
 TRUE = {"zero_offset_mm": (0.3, -0.2, 0.1), "series_compliance_mm_per_n": 3.0, "friction_coefficient": 0.15,
-        "rotation_vector_deg": (2.0, -1.0, 150.0), "translation_mm": (5.0, -3.0, 20.0), "marker_offset_mm": 6.0}
+        "rotation_vector_deg": (2.0, -1.0, 150.0), "translation_mm": (5.0, -3.0, 20.0), "marker_offset_mm": 6.0,
+        "latency_s": 0.04}
+#: s between rows in each of the four phases: friction does not depend on the speed of a pull, a
+#: latency shifts the pulls by speed x latency, so phases at different speeds tell them apart
+STEPS = (0.05, 0.2, 0.1, 0.15)
 
 
 def _pulls() -> np.ndarray:
@@ -45,7 +49,7 @@ def truth():
     cat = ac.load_design(DESIGN)
     tracker = Tracker(rotation=Rotation.from_rotvec(np.radians(TRUE["rotation_vector_deg"])).as_matrix(),
                       translation=np.array(TRUE["translation_mm"]) * 1e-3,
-                      marker_offset=TRUE["marker_offset_mm"] * 1e-3)
+                      marker_offset=TRUE["marker_offset_mm"] * 1e-3, latency=TRUE["latency_s"])
     wires = tuple(replace(w, zero_offset=z * 1e-3, series_compliance=TRUE["series_compliance_mm_per_n"] * 1e-3,
                           friction_coefficient=TRUE["friction_coefficient"])
                   for w, z in zip(cat.wires, TRUE["zero_offset_mm"], strict=True))
@@ -55,7 +59,9 @@ def truth():
 @pytest.fixture(scope="module")
 def recording(truth):
     pulls = _pulls()
-    blank = Recording(pulls=pulls, tensions=np.full_like(pulls, np.nan), time=np.arange(len(pulls)) * 0.1,
+    dt = np.repeat(STEPS, len(pulls) // len(STEPS))
+    time = np.concatenate([[0.0], np.cumsum(dt[1:])])
+    blank = Recording(pulls=pulls, tensions=np.full_like(pulls, np.nan), time=time,
                       phase=tuple(f"phase{k // 17}" for k in range(len(pulls))))
     made = replay(truth, blank)
     assert made.metrics["non_converged"] == 0
@@ -75,6 +81,8 @@ def test_recovers_known_parameters(calibration):
     assert got["series_compliance_section_1_mm_per_n"] == pytest.approx(3.0, rel=0.05)
     assert got["friction_coefficient"] == pytest.approx(0.15, abs=0.03)
     assert got["marker_offset_mm"] == pytest.approx(6.0, abs=0.3)
+    # started at 0; 0.04 s is 0.2-0.8 of a row's step, a pull change of 0.14-0.55 mm along a ramp
+    assert got["tracker_latency_s"] == pytest.approx(TRUE["latency_s"], abs=0.004)
     for a, axis in enumerate("xyz"):
         assert got[f"tracker_translation_{axis}_mm"] == pytest.approx(TRUE["translation_mm"][a], abs=0.3)
     R = calibration.catheter.tracker.rotation

@@ -7,6 +7,9 @@ Fitted by default (``DEFAULT_FIT``):
 - ``registration``: the tracker's rotation vector (``tracker_rotation_{x,y,z}_deg``) and origin
   (``tracker_translation_{x,y,z}_mm``);
 - ``marker_offset``: ``marker_offset_mm``, the marker's distance beyond the tip along its tangent;
+- ``latency``: ``tracker_latency_s``, the temporal registration (a row measured at ``t`` responds
+  to the recorded pulls at ``t + latency``; bounded to +-1 s; only for a recording with
+  ``time_s``);
 - ``zero_offset``: every pulled wire's ``zero_offset_<k>_mm``;
 - ``compliance``: ``series_compliance_section_<s>_mm_per_n``, the series compliance of the wires
   that end in section s;
@@ -23,6 +26,11 @@ its Jacobian is by forward differences, where the registration and marker column
 replay of the unchanged mechanics (they only move the predicted markers), so a Jacobian costs
 one replay per mechanical parameter. The registration starts from the Kabsch fit of the
 starting design's replay to the measurements (``scipy.spatial.transform.Rotation.align_vectors``).
+With friction and other groups the fit runs in two stages: first every group but friction (the
+design's friction held: a smooth, history-free problem that finds the latency, registration and
+compliances), then every group from there (``max_evaluations`` each). Started far from the
+latency, the one-stage fit lands in a local minimum of friction's stick/slip (a latency makes
+the tip lead the recorded pulls, friction makes it lag them).
 Standard errors: ``sqrt(diag(s^2 (J^T J)^-1))`` with ``s^2 = |r|^2 / (m - n)`` at the solution
 (Gauss-Newton covariance); pairs whose correlation exceeds 0.95 in magnitude are flagged as not
 identifiable from this recording.
@@ -45,8 +53,12 @@ from .recording import Recording, RecordingError
 
 __all__ = ["DEFAULT_FIT", "OPTIONAL_FIT", "Fit", "Parameter", "fit_parameters", "parameters_for"]
 
-DEFAULT_FIT = ("registration", "marker_offset", "zero_offset", "compliance", "friction")
+DEFAULT_FIT = ("registration", "marker_offset", "latency", "zero_offset", "compliance", "friction")
 OPTIONAL_FIT = ("modulus", "wire_angles")
+
+#: The fitted latency stays within +- this, s (a servo-to-tracker lag of a second would be a
+#: broken set-up, not a registration).
+LATENCY_BOUND = 1.0
 
 #: Correlations above this (in magnitude) mark a pair as not identifiable.
 CORRELATED = 0.95
@@ -117,6 +129,10 @@ def parameters_for(cat: Catheter, recording: Recording, fit: tuple[str, ...] = D
         out.append(Parameter("marker_offset_mm", "mm", -50.0, 100.0, lambda c: _tracker(c).marker_offset / MM,
                              lambda c, v: replace(c, tracker=replace(_tracker(c), marker_offset=v * MM)),
                              mechanical=False))
+    if "latency" in fit and recording.time is not None:
+        out.append(Parameter("tracker_latency_s", "s", -LATENCY_BOUND, LATENCY_BOUND,
+                             lambda c: _tracker(c).latency,
+                             lambda c, v: replace(c, tracker=replace(_tracker(c), latency=v))))
     if "zero_offset" in fit:
         pulled = np.flatnonzero(np.all(np.isfinite(recording.pulls), axis=0))
         for i in pulled:
@@ -203,7 +219,6 @@ def fit_parameters(cat: Catheter, recording: Recording, replay_tips: Callable[[C
     ``replay_tips(catheter)`` replays the recording and returns the tip positions (n, 3) and
     rotations (n, 3, 3) in the base frame (NaN where a row failed).
     """
-    from scipy.optimize import least_squares
     from tqdm import tqdm
 
     if recording.tips is None:
@@ -216,10 +231,46 @@ def fit_parameters(cat: Catheter, recording: Recording, replay_tips: Callable[[C
         raise RecordingError(f"{recording.source}: {recording.rows} rows give {m} measured coordinates, fewer "
                              f"than needed for {len(params)} parameters (more than {len(params) // 3 + 1} rows)")
     start = time.perf_counter()
-    cache: dict[bytes, tuple] = {}
-    mech = np.array([p.mechanical for p in params])
     counts = {"replays": 0, "evaluations": 0}
     bar = tqdm(desc="calibrate", unit="replay", disable=not progress, leave=False)
+    stages = [params]
+    if "friction" in fit and any(not p.name.startswith("friction") for p in params):
+        # history-free first (the design's friction held), then everything from there: started
+        # far from the latency, friction's stick/slip lands in a local minimum (a latency leads
+        # the pulls, friction lags them; tests/calibration/test_fit.py), while the smooth
+        # history-free problem finds the latency, registration and compliances on its own
+        stages.insert(0, [p for p in params if not p.name.startswith("friction")])
+    kabsch = "registration" in fit
+    for stage in stages:
+        cat, sol = _least_squares(cat, stage, recording, replay_tips, counts, bar, kabsch=kabsch,
+                                  max_evaluations=max_evaluations)
+        kabsch = False
+    bar.close()
+    J = sol.jac
+    dof = max(len(sol.fun) - len(params), 1)
+    s2 = float(sol.fun @ sol.fun) / dof
+    cov = np.linalg.pinv(J.T @ J) * s2
+    std = np.sqrt(np.clip(np.diag(cov), 0.0, None))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        corr = cov / np.outer(std, std)
+    corr = np.nan_to_num(corr)
+    flagged = tuple((params[i].name, params[j].name, float(corr[i, j])) for i in range(len(params))
+                    for j in range(i + 1, len(params)) if abs(corr[i, j]) > CORRELATED)
+    return Fit(catheter=cat, names=tuple(p.name for p in params), units=tuple(p.unit for p in params),
+               values=sol.x.copy(), std_errors=std, correlation=corr, not_identifiable=flagged,
+               cost_mm2=float(2 * sol.cost), evaluations=counts["evaluations"], replays=counts["replays"],
+               seconds=time.perf_counter() - start, message=str(sol.message))
+
+
+def _least_squares(cat: Catheter, params: list[Parameter], recording: Recording, replay_tips, counts, bar, *,
+                   kabsch: bool, max_evaluations: int):
+    """One bounded least-squares fit of ``params`` from ``cat``: (the fitted catheter, the
+    scipy solution); ``kabsch`` starts the registration from the Kabsch fit."""
+    from scipy.optimize import least_squares
+
+    measured = recording.tips
+    cache: dict[bytes, tuple] = {}
+    mech = np.array([p.mechanical for p in params])
 
     def tips_for(x):
         key = np.ascontiguousarray(x[mech]).tobytes()
@@ -233,7 +284,7 @@ def fit_parameters(cat: Catheter, recording: Recording, replay_tips: Callable[[C
             cache[key] = hit
         return hit
 
-    if "registration" in fit:
+    if kabsch:
         x_start = np.array([p.get(cat) for p in params])
         p0, R0 = tips_for(x_start)
         cat = _kabsch(cat, p0, R0, measured)
@@ -255,22 +306,7 @@ def fit_parameters(cat: Catheter, recording: Recording, replay_tips: Callable[[C
     steps = np.array([1e-3 if p.mechanical else 1e-6 for p in params])
     sol = least_squares(residual, x0, bounds=(lower, upper), method="trf", x_scale="jac", diff_step=steps,
                         max_nfev=max_evaluations, xtol=1e-6, ftol=1e-6)
-    bar.close()
-    J = sol.jac
-    dof = max(len(sol.fun) - len(params), 1)
-    s2 = float(sol.fun @ sol.fun) / dof
-    cov = np.linalg.pinv(J.T @ J) * s2
-    std = np.sqrt(np.clip(np.diag(cov), 0.0, None))
-    with np.errstate(invalid="ignore", divide="ignore"):
-        corr = cov / np.outer(std, std)
-    corr = np.nan_to_num(corr)
-    flagged = tuple((params[i].name, params[j].name, float(corr[i, j])) for i in range(len(params))
-                    for j in range(i + 1, len(params)) if abs(corr[i, j]) > CORRELATED)
-    final = _apply(cat, params, sol.x)
-    return Fit(catheter=final, names=tuple(p.name for p in params), units=tuple(p.unit for p in params),
-               values=sol.x.copy(), std_errors=std, correlation=corr, not_identifiable=flagged,
-               cost_mm2=float(2 * sol.cost), evaluations=counts["evaluations"], replays=counts["replays"],
-               seconds=time.perf_counter() - start, message=str(sol.message))
+    return _apply(cat, params, sol.x), sol
 
 
 def nan_safe(value: float) -> float | None:

@@ -21,7 +21,7 @@ from ..design import Catheter, replace
 from ..units import MM
 from .fit import DEFAULT_FIT, Fit, fit_parameters, summary
 from .recording import Recording, RecordingError, load_recording
-from .replay import ReplayResult, _replay_with, model_pulls
+from .replay import ReplayResult, _replay_with, model_pulls, shifted
 
 __all__ = ["Calibration", "calibrate", "half_loop_floor"]
 
@@ -58,8 +58,12 @@ class Calibration:
         }
 
 
-def half_loop_floor(recording: Recording) -> float | None:
+def half_loop_floor(recording: Recording, latency: float = 0.0) -> float | None:
     """RMS of half the loading/unloading gap of the measured marker at equal pulls, m.
+
+    ``latency`` (s) registers the pulls in time first (the design's ``[tracker] latency_s``:
+    each row's pulls are the recording's at ``time_s + latency``, :func:`.replay.shifted`), so
+    the floor is that of the loops the model is asked to follow; 0 takes the pulls as recorded.
 
     In every single-wire phase (one wire alone changes its pull) the rows up to the largest
     pull are the loading branch, those after it the unloading branch; at each loading row whose
@@ -78,14 +82,15 @@ def half_loop_floor(recording: Recording) -> float | None:
 
     view = _View()
     view.recording = recording
+    pulls = shifted(recording.pulls, recording.time, latency) if latency else recording.pulls
     halves = []
     for _, wire, rows in single_wire_phases(view):
-        pull = recording.pulls[rows, wire]
+        pull = pulls[rows, wire]
         top = int(np.argmax(pull))
         if top < 2 or top > len(rows) - 3:
             continue
         up, down = rows[: top + 1], rows[top:]
-        pu, pd = recording.pulls[up, wire], recording.pulls[down, wire]
+        pu, pd = pulls[up, wire], pulls[down, wire]
         order = np.argsort(pd)
         lo, hi = pd.min(), pd.max()
         for r, p in zip(up, pu, strict=True):

@@ -1,7 +1,9 @@
 """Replay a recording on a design: every row in order, with the wires' friction history.
 
 A row's prediction is the tracked marker: the model's tip pose for the row's commands (the
-recorded pulls less each wire's ``zero_offset``), carried ``marker_offset`` along the tip
+recorded pulls at ``time_s + latency``, interpolated linearly over the recording's times and
+clamped at its ends, less each wire's ``zero_offset``; the latency is the design's
+``[tracker] latency_s``, the temporal registration of tracker and servos), carried ``marker_offset`` along the tip
 tangent and mapped into the tracker's frame by the design's ``[tracker]`` registration. The
 rows are solved by the history-aware loop (:mod:`activecath.models._history`), so a wire's
 friction state (sliding direction or stuck) passes from one row to the next.
@@ -33,7 +35,7 @@ from ..design import Catheter, Tracker
 from ..units import MM
 from .recording import Recording, RecordingError, load_recording
 
-__all__ = ["ReplayResult", "motions", "replay", "replay_metrics"]
+__all__ = ["ReplayResult", "motions", "replay", "replay_metrics", "shifted"]
 
 #: A summed pull change of the taut wires below this (m) is a hold.
 _HOLD_PULL = 1e-6
@@ -127,12 +129,45 @@ def replay_metrics(errors_xyz: NDArray[np.float64] | None, motion: tuple[str, ..
     }
 
 
+def shifted(values: NDArray[np.float64], time: NDArray[np.float64] | None, latency: float) -> NDArray[np.float64]:
+    """Each column of ``values`` (n, k) at ``time + latency``: linear interpolation over the
+    recording's own times, clamped at its first and last rows (NaN columns stay NaN). With
+    ``latency == 0`` the values themselves (bit for bit)."""
+    if latency == 0.0:
+        return values
+    if time is None:
+        raise RecordingError("tracker latency_s needs a recording with time_s")
+    out = values.copy()
+    # repeated times would make np.interp's abscissa non-increasing: keep each time's last row
+    keep = np.append(np.diff(time) > 0, True)
+    t = time[keep]
+    for k in range(values.shape[1]):
+        if np.all(np.isfinite(values[:, k])):
+            out[:, k] = np.interp(time + latency, t, values[keep, k])
+    return out
+
+
+def _latency(catheter: Catheter, recording: Recording) -> float:
+    latency = 0.0 if catheter.tracker is None else catheter.tracker.latency
+    if latency != 0.0 and recording.time is None:
+        raise RecordingError(f"{recording.source}: the design's [tracker] latency_s = {latency:g} needs the "
+                             f"recording's time_s column (it has none); set latency_s = 0 or add time_s")
+    return latency
+
+
 def model_pulls(catheter: Catheter, recording: Recording) -> NDArray[np.float64]:
-    """The pulls the model is given: the recorded ones less each wire's ``zero_offset``, m."""
+    """The pulls the model is given, m: the recorded ones at ``time_s + latency`` (the design's
+    ``[tracker]`` latency, :func:`shifted`) less each wire's ``zero_offset``."""
     if recording.wire_count != catheter.wire_count:
         raise RecordingError(f"{recording.source}: {recording.wire_count} wires but the design has "
                              f"{catheter.wire_count}")
-    return recording.pulls - np.array([w.zero_offset for w in catheter.wires])[None, :]
+    pulls = shifted(recording.pulls, recording.time, _latency(catheter, recording))
+    return pulls - np.array([w.zero_offset for w in catheter.wires])[None, :]
+
+
+def model_tensions(catheter: Catheter, recording: Recording) -> NDArray[np.float64]:
+    """The tensions the model is given, N: the recorded ones at ``time_s + latency``."""
+    return shifted(recording.tensions, recording.time, _latency(catheter, recording))
 
 
 def replay(design: str | os.PathLike[str] | Catheter, recording: str | os.PathLike[str] | Recording, *,
@@ -182,7 +217,8 @@ def _replay_with(solver, cat: Catheter, rec: Recording, *, progress: bool = Fals
     ok = np.zeros(n, dtype=bool)
     bar = tqdm(total=n, desc="replay", unit="row", disable=not progress, leave=False)
     start = time.perf_counter()
-    for k, row in enumerate(replay_rows(solver, pulls, rec.tensions, on_row=lambda _: bar.update())):
+    tensions = model_tensions(cat, rec)
+    for k, row in enumerate(replay_rows(solver, pulls, tensions, on_row=lambda _: bar.update())):
         shape = row.shape
         ok[k] = shape.info.converged
         if np.all(np.isfinite(shape.positions[-1])):

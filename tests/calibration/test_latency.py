@@ -1,0 +1,93 @@
+"""The temporal registration ``[tracker] latency_s``: a row measured at ``t`` is the response to
+the recorded pulls at ``t + latency`` (linear interpolation over the recording's times, clamped
+at its ends).
+
+Independent checks: a latency of exactly one sampling step is the recording with its pulls
+advanced by one row (the last row repeated); half a step gives the midpoints of neighbouring
+rows; a latency of 0 is the replay as it was (bit for bit).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import activecath as ac
+from activecath.calibration import Recording, RecordingError, replay
+from activecath.calibration.replay import model_pulls, shifted
+from activecath.design import Tracker, replace
+from activecath.models import get_model
+from activecath.models._history import replay_rows
+
+DESIGN = Path(__file__).parents[1] / "data" / "one_section_friction.toml"
+STEP = 0.1  # s between rows
+
+
+@pytest.fixture(scope="module")
+def design():
+    cat = ac.load_design(DESIGN)
+    wires = tuple(replace(w, series_compliance=2e-3, friction_coefficient=0.15) for w in cat.wires)
+    return replace(cat, wires=wires)
+
+
+@pytest.fixture(scope="module")
+def recording():
+    up = np.linspace(-0.5, 4.0, 7)
+    ramp = np.concatenate([up, up[::-1][1:]])
+    pulls = np.full((len(ramp), 3), -1.0)
+    pulls[:, 0] = ramp
+    pulls *= 1e-3
+    return Recording(pulls=pulls, tensions=np.full_like(pulls, np.nan), time=np.arange(len(pulls)) * STEP)
+
+
+def _late(cat, latency):
+    return replace(cat, tracker=Tracker(latency=latency))
+
+
+def test_zero_latency_is_the_replay_as_it_was(design, recording):
+    # the definition before latency existed: the recorded pulls less the zero offsets, row by row
+    solver = get_model("cosserat", design)
+    pulls = recording.pulls - np.array([w.zero_offset for w in design.wires])
+    direct = np.array([r.shape.positions[-1] for r in replay_rows(solver, pulls, recording.tensions)])
+    for cat in (design, _late(design, 0.0)):
+        got = replay(cat, recording)
+        assert np.array_equal(got.tip_positions, direct)
+    untimed = replay(_late(design, 0.0), replace(recording, time=None))
+    assert np.array_equal(untimed.tip_positions, direct)
+    assert shifted(recording.pulls, recording.time, 0.0) is recording.pulls
+
+
+def test_one_step_latency_advances_the_pulls_by_one_row(design, recording):
+    ahead = np.vstack([recording.pulls[1:], recording.pulls[-1:]])
+    np.testing.assert_allclose(model_pulls(_late(design, STEP), recording), ahead, rtol=0, atol=1e-15)
+    late = replay(_late(design, STEP), recording)
+    advanced = replay(design, replace(recording, pulls=ahead))
+    np.testing.assert_allclose(late.tip_positions, advanced.tip_positions, rtol=0, atol=1e-9)
+    # the motion labels follow the shifted pulls: the turn-around comes one row earlier
+    assert late.motion == advanced.motion
+    turn = int(np.argmax(recording.pulls[:, 0]))
+    assert replay(design, recording).motion[turn + 1] == "unloading"
+    assert late.motion[turn] == "unloading"
+
+
+def test_half_step_latency_gives_midpoints_and_clamps_at_the_ends(design, recording):
+    p = recording.pulls
+    got = model_pulls(_late(design, 0.5 * STEP), recording)
+    np.testing.assert_allclose(got[:-1], 0.5 * (p[:-1] + p[1:]), rtol=0, atol=1e-15)
+    np.testing.assert_allclose(got[-1], p[-1], rtol=0, atol=0)
+    early = model_pulls(_late(design, -0.5 * STEP), recording)
+    np.testing.assert_allclose(early[0], p[0], rtol=0, atol=0)
+    np.testing.assert_allclose(early[1:], 0.5 * (p[:-1] + p[1:]), rtol=0, atol=1e-15)
+
+
+def test_repeated_times_keep_the_last_row(design):
+    pulls = np.array([[0.0], [1.0], [2.0], [3.0]]) * 1e-3
+    time = np.array([0.0, 1.0, 1.0, 2.0])
+    np.testing.assert_allclose(shifted(pulls, time, 0.5)[:, 0], [1.0e-3, 2.5e-3, 2.5e-3, 3e-3], atol=1e-15)
+
+
+def test_latency_needs_time(design, recording):
+    with pytest.raises(RecordingError, match="latency_s = 0.1 needs the recording's time_s"):
+        replay(_late(design, STEP), replace(recording, time=None))
