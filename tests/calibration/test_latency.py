@@ -91,3 +91,16 @@ def test_repeated_times_keep_the_last_row(design):
 def test_latency_needs_time(design, recording):
     with pytest.raises(RecordingError, match="latency_s = 0.1 needs the recording's time_s"):
         replay(_late(design, STEP), replace(recording, time=None))
+
+
+def test_half_loop_floor_registered_in_time(design, recording):
+    # a frictionless robot has no loop: seen through a latency its loading and unloading
+    # branches part at equal recorded pulls, and registering the pulls in time closes them
+    from activecath.calibration.pipeline import half_loop_floor
+
+    smooth = replace(design, wires=tuple(replace(w, friction_coefficient=0.0) for w in design.wires))
+    made = replay(_late(smooth, 0.5 * STEP), recording)
+    seen = replace(recording, tips=made.predicted, phase=("a",) * recording.rows)
+    recorded, registered = half_loop_floor(seen), half_loop_floor(seen, 0.5 * STEP)
+    assert recorded > 1e-4  # 0.1 mm
+    assert registered < 0.02 * recorded  # what is left is the floor's linear interpolation

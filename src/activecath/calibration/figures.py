@@ -63,15 +63,21 @@ def replay_figure(result, path: Path, *, title: str = "") -> Path:
     ax.set_xlabel("time (s)" if rec.time is not None else "row")
     ax.set_ylabel("tip error (mm)")
     ax = axes[2]
+    from .replay import shifted
+
+    tracker = result.catheter.tracker
+    latency = 0.0 if tracker is None else tracker.latency
+    # the pulls the model was given (registered in time), so a loop shows what the model follows
+    pulls = shifted(rec.pulls, rec.time, latency)
     for j, (_, wire, rows) in enumerate(single_wire_phases(result)[:6]):
-        pull = rec.pulls[rows, wire] / MM
+        pull = pulls[rows, wire] / MM
         rest_p = pred[rows[0]]
         ax.plot(pull, np.linalg.norm(pred[rows] - rest_p, axis=1), "-", lw=1, color=f"C{j}",
                 label=f"wire {wire + 1} predicted")
         if rec.tips is not None:
             meas = rec.tips[rows] / MM
             ax.plot(pull, np.linalg.norm(meas - meas[0], axis=1), ".", ms=3, color=f"C{j}")
-    ax.set_xlabel("pull of the moving wire (mm)")
+    ax.set_xlabel("pull of the moving wire (mm)" + (f", at time + {latency:.3f} s" if latency else ""))
     ax.set_ylabel("marker deflection from the phase's first row (mm)")
     ax.set_title("single-wire loops (dots: measured)")
     if ax.lines:

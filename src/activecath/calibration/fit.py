@@ -15,8 +15,11 @@ Fitted by default (``DEFAULT_FIT``):
   that end in section s;
 - ``friction``: ``friction_coefficient``, one for every wire.
 
-On request: ``modulus`` (``youngs_modulus_gpa`` of the backbone) and ``wire_angles``
-(``wire_angle_section_<s>_deg``, a rotation of section s's wires about the backbone).
+On request: ``modulus`` (``youngs_modulus_gpa`` of the backbone), ``wire_angles``
+(``wire_angle_section_<s>_deg``, a rotation of section s's wires about the backbone),
+``lengths`` (``section_length_<s>_mm``, each section's backbone length; disks keep their count)
+and ``wire_compliance`` (``series_compliance_<k>_mm_per_n``, each wire's own, in place of
+``compliance``'s one per section).
 
 Method
 ------
@@ -54,7 +57,7 @@ from .recording import Recording, RecordingError
 __all__ = ["DEFAULT_FIT", "OPTIONAL_FIT", "Fit", "Parameter", "fit_parameters", "parameters_for"]
 
 DEFAULT_FIT = ("registration", "marker_offset", "latency", "zero_offset", "compliance", "friction")
-OPTIONAL_FIT = ("modulus", "wire_angles")
+OPTIONAL_FIT = ("modulus", "wire_angles", "lengths", "wire_compliance")
 
 #: The fitted latency stays within +- this, s (a servo-to-tracker lag of a second would be a
 #: broken set-up, not a registration).
@@ -139,7 +142,7 @@ def parameters_for(cat: Catheter, recording: Recording, fit: tuple[str, ...] = D
             out.append(Parameter(f"zero_offset_{i + 1}_mm", "mm", -50.0, 50.0,
                                  lambda c, i=i: c.wires[i].zero_offset / MM,
                                  lambda c, v, i=i: _set_wire(c, {i}, zero_offset=v * MM)))
-    if "compliance" in fit:
+    if "compliance" in fit and "wire_compliance" not in fit:
         for s in range(len(cat.sections)):
             wires = set(np.flatnonzero(cat.wire_sections == s).tolist())
             if not wires:
@@ -148,6 +151,11 @@ def parameters_for(cat: Catheter, recording: Recording, fit: tuple[str, ...] = D
             out.append(Parameter(f"series_compliance_section_{s + 1}_mm_per_n", "mm/N", 0.0, 50.0,
                                  lambda c, first=first: c.wires[first].series_compliance / MM,
                                  lambda c, v, wires=wires: _set_wire(c, wires, series_compliance=v * MM)))
+    if "wire_compliance" in fit:
+        for i in range(cat.wire_count):
+            out.append(Parameter(f"series_compliance_{i + 1}_mm_per_n", "mm/N", 0.0, 50.0,
+                                 lambda c, i=i: c.wires[i].series_compliance / MM,
+                                 lambda c, v, i=i: _set_wire(c, {i}, series_compliance=v * MM)))
     if "friction" in fit:
         every = set(range(cat.wire_count))
         out.append(Parameter("friction_coefficient", "", 0.0, 1.0, lambda c: c.wires[0].friction_coefficient,
@@ -171,6 +179,13 @@ def parameters_for(cat: Catheter, recording: Recording, fit: tuple[str, ...] = D
 
             out.append(Parameter(f"wire_angle_section_{s + 1}_deg", "deg", -60.0, 60.0,
                                  lambda c, first=first: (c.wires[first].angle - base[first]) / DEG, set_angle))
+    if "lengths" in fit:
+        for s, section in enumerate(cat.sections):
+            lo = section.disk_count * section.disk_thickness / MM if section.disk_thickness else 0.0
+            out.append(Parameter(f"section_length_{s + 1}_mm", "mm", max(0.5 * section.length / MM, lo + 1.0),
+                                 2.0 * section.length / MM, lambda c, s=s: c.sections[s].length / MM,
+                                 lambda c, v, s=s: replace(c, sections=tuple(
+                                     replace(q, length=v * MM) if j == s else q for j, q in enumerate(c.sections)))))
     return out
 
 

@@ -42,6 +42,20 @@ class Calibration:
     validation_before: ReplayResult | None
     model: str
 
+    def floors(self) -> dict[str, Any]:
+        """The data's half-loop floor (:func:`half_loop_floor`), mm, of the training and
+        validation recordings: with the pulls as recorded and registered in time by the
+        calibrated latency (None where a recording has no single-wire phases)."""
+        latency = self.catheter.tracker.latency if self.catheter.tracker is not None else 0.0
+        out = {}
+        for name, r in (("train", self.train), ("validation", self.validation)):
+            if r is not None:
+                timed = r.recording.time is not None
+                out[name] = {"recorded": _mm(half_loop_floor(r.recording)),
+                             "registered": _mm(half_loop_floor(r.recording, latency)) if timed else None,
+                             "latency_s": latency}
+        return out
+
     def as_json(self, calibrated_design: str | None = None) -> dict[str, Any]:
         """``{parameters, train, validation, calibrated_design, ...}`` (the CLI's ``--json``)."""
         return {
@@ -51,6 +65,7 @@ class Calibration:
             "uncalibrated": {"train": self.train_before.metrics,
                              "validation": None if self.validation_before is None else self.validation_before.metrics},
             "not_identifiable": [{"parameters": [a, b], "correlation": c} for a, b, c in self.fit.not_identifiable],
+            "half_loop_floor_mm": self.floors(),
             "calibrated_design": calibrated_design,
             "model": self.model,
             "replays": self.fit.replays,

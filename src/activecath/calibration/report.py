@@ -26,8 +26,6 @@ def _cell(value) -> str:
 
 def write_report(cal, out: Path) -> dict[str, Path]:
     """Write ``out/report.md`` with ``train.png`` (and ``validation.png``); the paths written."""
-    from .pipeline import half_loop_floor
-
     paths = {"report": out / "report.md", "train_figure": replay_figure(
         cal.train, out / "train.png", title=f"{cal.catheter.name}: calibrated, training recording")}
     columns = [("train, uncalibrated", cal.train_before), ("train, calibrated", cal.train)]
@@ -46,17 +44,16 @@ def write_report(cal, out: Path) -> dict[str, Path]:
               "|---|" + "---|" * len(columns)]
     for key, label in _METRICS:
         lines.append(f"| {label} | " + " | ".join(_cell(r.metrics.get(key)) for _, r in columns) + " |")
-    latency = cal.catheter.tracker.latency if cal.catheter.tracker is not None else 0.0
-    floors = [(name, half_loop_floor(r.recording), half_loop_floor(r.recording, latency) if
-               r.recording.time is not None else None) for name, r in columns[1::2]]
+    floors = cal.floors()
+    latency = next(iter(floors.values()))["latency_s"]
 
     def mm(f):
-        return "-" if f is None else f"{f / MM:.2f} mm"
+        return "-" if f is None else f"{f:.2f} mm"
 
     lines += ["", "Half-loop floor of the data (half the measured loading/unloading gap at equal pulls in the "
               "single-wire phases, RMS; a model without history cannot get below it on those rows), with the "
               f"pulls as recorded / registered in time by the fitted latency ({latency:.3f} s): "
-              + ", ".join(f"{name.split(',')[0]} {mm(f0)} / {mm(f1)}" for name, f0, f1 in floors)
+              + ", ".join(f"{name} {mm(f['recorded'])} / {mm(f['registered'])}" for name, f in floors.items())
               + ".", "", "## Parameters", "", "| parameter | value | std. error | unit |", "|---|---|---|---|"]
     for name, unit, value, err in zip(cal.fit.names, cal.fit.units, cal.fit.values, cal.fit.std_errors,
                                       strict=True):
