@@ -2,7 +2,8 @@
 
 The recording is the model's own replay of a design with known registration, marker offset,
 latency (temporal registration), zero offsets, compliance and friction (a valid
-identifiability test: the fit starts elsewhere and must find them again). The JSON, report and calibrated design are checked on the way.
+identifiability test: the fit starts elsewhere and must find them again). The JSON, report
+and calibrated design are checked on the way.
 """
 
 from __future__ import annotations
