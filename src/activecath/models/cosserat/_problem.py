@@ -36,7 +36,7 @@ class Evaluation:
 
 
 class CosseratProblem(Problem):
-    def __init__(self, model: CosseratModel, actuation, control, level: int) -> None:
+    def __init__(self, model: CosseratModel, actuation, control, level: int, span_factor=None) -> None:
         self.model = model
         self.actuation = actuation
         self.control = control
@@ -49,7 +49,7 @@ class CosseratProblem(Problem):
         self.pull_scale = model._pull_scale
         # the design's wire compliances, or this solve's (Actuation.wire_compliances)
         self.compliance = model._compliance if actuation.wire_compliances is None else actuation.wire_compliances
-        self.span_factor = model.span_factors(actuation)
+        self.span_factor = model.span_factors(actuation) if span_factor is None else span_factor
         self.plan = model.plan(level)
         self._args_key = None
         self._args = None
@@ -59,7 +59,7 @@ class CosseratProblem(Problem):
     def at_level(self, level: int) -> CosseratProblem:
         if level == self.level:
             return self
-        other = CosseratProblem(self.model, self.actuation, self.control, level)
+        other = CosseratProblem(self.model, self.actuation, self.control, level, span_factor=self.span_factor)
         other._cold_tau = self._cold_tau
         return other
 

@@ -442,9 +442,9 @@ class CosseratModel(Model):
                     jacobians=int(out.evaluations[0] // 1000000), estimate=float(out.estimate[0]),
                     warm=warm is not None)
 
-    def _controlled(self, actuation, control, warm):
+    def _controlled(self, actuation, control, warm, span_factor=None):
         opts = self.options
-        problem = CosseratProblem(self, actuation, control, 0)
+        problem = CosseratProblem(self, actuation, control, 0, span_factor=span_factor)
         budget = S.Budget(opts.max_work)
         return S.solve_controlled(
             problem, warm=warm, loads=self._load_vector(actuation, control), budget=budget,
@@ -462,8 +462,10 @@ class CosseratModel(Model):
         comp = self._compliance if actuation.wire_compliances is None else actuation.wire_compliances
         if fast is not None:
             return self._fast_shape(control, fast, comp)
-        result, state = self._controlled(actuation, control, warm)
-        return self._shape(control, result, state, comp, self.span_factors(actuation))
+        # the friction factors depend on the actuation only: once per solve, for every level
+        factor = self.span_factors(actuation)
+        result, state = self._controlled(actuation, control, warm, factor)
+        return self._shape(control, result, state, comp, factor)
 
     # --- the Shape -----------------------------------------------------------------------------
     def _shape(self, control: WireControl, result: S.Controlled, state, comp, span_factor=None) -> Shape:
