@@ -29,7 +29,8 @@ its Jacobian is by forward differences, where the registration and marker column
 replay of the unchanged mechanics (they only move the predicted markers), so a Jacobian costs
 one replay per mechanical parameter. The registration starts from the Kabsch fit of the
 starting design's replay to the measurements (``scipy.spatial.transform.Rotation.align_vectors``).
-With friction and other groups the fit runs in two stages: first every group but friction (the
+The latency starts where the measured single-wire loops close best (:func:`loop_latency`, from
+the data alone). With friction and other groups the fit runs in two stages: first every group but friction (the
 design's friction held: a smooth, history-free problem that finds the latency, registration and
 compliances), then every group from there (``max_evaluations`` each). Started far from the
 latency, the one-stage fit lands in a local minimum of friction's stick/slip (a latency makes
@@ -256,6 +257,8 @@ def fit_parameters(cat: Catheter, recording: Recording, replay_tips: Callable[[C
         # history-free problem finds the latency, registration and compliances on its own
         stages.insert(0, [p for p in params if not p.name.startswith("friction")])
     kabsch = "registration" in fit
+    if any(p.name == "tracker_latency_s" for p in params) and _tracker(cat).latency == 0.0:
+        cat = replace(cat, tracker=replace(_tracker(cat), latency=loop_latency(recording)))
     for stage in stages:
         cat, sol = _least_squares(cat, stage, recording, replay_tips, counts, bar, kabsch=kabsch,
                                   max_evaluations=max_evaluations)
@@ -275,6 +278,20 @@ def fit_parameters(cat: Catheter, recording: Recording, replay_tips: Callable[[C
                values=sol.x.copy(), std_errors=std, correlation=corr, not_identifiable=flagged,
                cost_mm2=float(2 * sol.cost), evaluations=counts["evaluations"], replays=counts["replays"],
                seconds=time.perf_counter() - start, message=str(sol.message))
+
+
+def loop_latency(recording: Recording, step: float = 0.01) -> float:
+    """The latency (s, on a ``step`` grid within +-LATENCY_BOUND / 2) that best closes the
+    recording's measured single-wire loops (the smallest half-loop floor,
+    :func:`.pipeline.half_loop_floor`), the fit's start; 0 without such loops or ``time_s``.
+    A model-free estimate: friction opens loops of its own, so the fit moves on from it."""
+    from .pipeline import half_loop_floor
+
+    if recording.time is None or recording.tips is None or half_loop_floor(recording) is None:
+        return 0.0
+    grid = np.round(np.arange(-0.5 * LATENCY_BOUND, 0.5 * LATENCY_BOUND + 0.5 * step, step), 9)
+    floors = [half_loop_floor(recording, float(L)) for L in grid]
+    return float(grid[int(np.nanargmin(np.array(floors, dtype=float)))])
 
 
 def _least_squares(cat: Catheter, params: list[Parameter], recording: Recording, replay_tips, counts, bar, *,
