@@ -18,8 +18,9 @@ Fitted by default (``DEFAULT_FIT``):
 On request: ``modulus`` (``youngs_modulus_gpa`` of the backbone), ``wire_angles``
 (``wire_angle_section_<s>_deg``, a rotation of section s's wires about the backbone),
 ``lengths`` (``section_length_<s>_mm``, each section's backbone length; disks keep their count)
-and ``wire_compliance`` (``series_compliance_<k>_mm_per_n``, each wire's own, in place of
-``compliance``'s one per section).
+``wire_compliance`` (``series_compliance_<k>_mm_per_n``, each wire's own, in place of
+``compliance``'s one per section) and ``disk_thickness`` (``disk_thickness_section_<s>_mm``, the
+rigid length of each of section s's disks: what of the section does not bend).
 
 Method
 ------
@@ -58,7 +59,7 @@ from .recording import Recording, RecordingError
 __all__ = ["DEFAULT_FIT", "OPTIONAL_FIT", "Fit", "Parameter", "fit_parameters", "parameters_for"]
 
 DEFAULT_FIT = ("registration", "marker_offset", "latency", "zero_offset", "compliance", "friction")
-OPTIONAL_FIT = ("modulus", "wire_angles", "lengths", "wire_compliance")
+OPTIONAL_FIT = ("modulus", "wire_angles", "lengths", "wire_compliance", "disk_thickness")
 
 #: The fitted latency stays within +- this, s (a servo-to-tracker lag of a second would be a
 #: broken set-up, not a registration).
@@ -187,6 +188,15 @@ def parameters_for(cat: Catheter, recording: Recording, fit: tuple[str, ...] = D
                                  2.0 * section.length / MM, lambda c, s=s: c.sections[s].length / MM,
                                  lambda c, v, s=s: replace(c, sections=tuple(
                                      replace(q, length=v * MM) if j == s else q for j, q in enumerate(c.sections)))))
+    if "disk_thickness" in fit:
+        for s, section in enumerate(cat.sections):
+            # at most 80 % of the section rigid (the disks must leave gaps to bend in)
+            top = 0.8 * section.length / (section.disk_count + (1 if s == 0 else 0)) / MM
+            out.append(Parameter(f"disk_thickness_section_{s + 1}_mm", "mm", 0.0, top,
+                                 lambda c, s=s: c.sections[s].disk_thickness / MM,
+                                 lambda c, v, s=s: replace(c, sections=tuple(
+                                     replace(q, disk_thickness=v * MM) if j == s else q
+                                     for j, q in enumerate(c.sections))), start_if_zero=0.5))
     return out
 
 
