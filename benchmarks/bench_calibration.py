@@ -4,8 +4,9 @@ Targets (issue "fit the model to the robot"): replay >= 1,000 rows/s with cosser
 ms per row <= 1); ``calibrate`` <= 10 min for ~1,000 rows on the 2-core machine. Measured on
 the FTDCR v6 excerpt (tests/data/ftdcr_v6, 300 rows of the train file) with the design
 ftdcr_v6, with and without wire friction; the calibration time is the excerpt's default fit
-(registration, marker, zero offsets, compliance, friction) scaled to 1,000 rows (a fit costs one
-replay per mechanical parameter per Jacobian, so it scales with the rows).
+(registration, marker, latency, zero offsets, compliance, friction: two stages, history-free
+then with friction) scaled to 1,000 rows (a fit costs one replay per mechanical parameter per
+Jacobian, so it scales with the rows).
 """
 
 from __future__ import annotations
