@@ -247,9 +247,10 @@ def _solve_row(model, pull, tension, state: FrictionState, guess, mu, comp, fric
     else:
         tau_p = np.where(stuck, np.maximum(tau_p_trial, 0.0), tau_m)
     if shape.info.converged:
-        fresh = np.interp(state.s, shape.s, turning(shape))
+        turn = turning(shape)  # once for both: the profile grid and the wraps (wrap_angles' rule)
+        fresh = np.interp(state.s, shape.s, turn)
         turn_new = np.repeat(fresh[:, None], len(mu), axis=1)
-        wrap_new = np.where(stuck, state.wrap, wrap_angles(shape))
+        wrap_new = np.where(stuck, state.wrap, np.interp(shape.catheter.wire_inside_lengths, shape.s, turn))
     else:
         turn_new, wrap_new = state.turning, state.wrap
     shortening = np.where(stuck, state.shortening, np.where(held, pull - comp * tau_p, 0.0))
