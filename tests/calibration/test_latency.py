@@ -104,3 +104,25 @@ def test_half_loop_floor_registered_in_time(design, recording):
     recorded, registered = half_loop_floor(seen), half_loop_floor(seen, 0.5 * STEP)
     assert recorded > 1e-4  # 0.1 mm
     assert registered < 0.02 * recorded  # what is left is the floor's linear interpolation
+
+
+def test_optional_groups_set_what_they_name(design, recording):
+    # each optional structural group reads back what it sets, on the part of the design it names
+    from activecath.calibration.fit import parameters_for
+
+    params = {p.name: p for p in parameters_for(design, recording, ("lengths", "wire_compliance",
+                                                                     "disk_thickness", "latency"))}
+    assert "series_compliance_section_1_mm_per_n" not in params  # wire_compliance replaces it
+    cat = params["section_length_1_mm"].set(design, 40.0)
+    cat = params["series_compliance_2_mm_per_n"].set(cat, 1.5)
+    cat = params["disk_thickness_section_1_mm"].set(cat, 0.5)
+    cat = params["tracker_latency_s"].set(cat, 0.3)
+    assert cat.sections[0].length == pytest.approx(0.040) and cat.sections[0].disk_thickness == pytest.approx(5e-4)
+    assert cat.wires[1].series_compliance == pytest.approx(1.5e-3)
+    assert cat.wires[0].series_compliance == design.wires[0].series_compliance
+    assert cat.tracker.latency == 0.3
+    for name, value in (("section_length_1_mm", 40.0), ("series_compliance_2_mm_per_n", 1.5),
+                        ("disk_thickness_section_1_mm", 0.5), ("tracker_latency_s", 0.3)):
+        assert params[name].get(cat) == pytest.approx(value)
+    assert "tracker_latency_s" not in {p.name for p in parameters_for(design, replace(recording, time=None),
+                                                                      ("latency",))}
