@@ -25,7 +25,11 @@ from scipy.optimize import root
 from scipy.spatial.transform import Rotation
 
 import activecath as ac
-from activecath.design import Backbone, Catheter, Material, Section, Wire
+from activecath.design.catheter import Backbone, Catheter, Material, Section, Wire
+from activecath.design.fileio import write_text_atomic
+from activecath.design.geometry import rotations_orthonormal_error
+from activecath.design.routing import polyline_length, wire_face_arc_lengths
+from activecath.design.units import DEG, GPA, MM
 from activecath.models import _gate
 from activecath.models.multibody import (
     MjcfExport,
@@ -40,8 +44,6 @@ from activecath.models.multibody import (
     mjcf_from_catheter,
     simulate_pull,
 )
-from activecath.routing import polyline_length, wire_face_arc_lengths
-from activecath.units import DEG, GPA, MM
 
 NAN = math.nan
 
@@ -126,7 +128,7 @@ class Chain:
     @staticmethod
     def coordinates(model, shape):
         """The same coordinates read from the solved MuJoCo state (quaternion -> rotation vector)."""
-        m, qpos = model.mj_model, shape.state["qpos"]
+        m, qpos = model.mj_model, shape.state.qpos
         out = []
         for b in range(1, model.layout.body_count):
             if model.options.joint == "ball":
@@ -340,7 +342,7 @@ def test_shape_contract(model, liu2020):
     for s in np.concatenate([[0.0], liu2020.disk_spans.ravel(), liu2020.section_ends]):
         assert np.min(np.abs(shape.s - s)) < 1e-12
     assert np.all(np.diff(shape.s) > 0)
-    assert ac.geometry.rotations_orthonormal_error(shape.rotations) < 1e-12
+    assert rotations_orthonormal_error(shape.rotations) < 1e-12
     # Rigid links: consecutive samples are one arc-length step apart (inextensible backbone).
     assert np.allclose(np.linalg.norm(np.diff(shape.positions, axis=0), axis=1), np.diff(shape.s), atol=1e-12)
     assert shape.disk_positions.shape == (len(liu2020.disk_centers), 3)
@@ -509,7 +511,7 @@ def test_tube_wall_contains_the_bend(liu2020, friction):
 def test_export_loads_back_in_mujoco(liu2020, tmp_path):
     xml = mjcf_from_catheter(liu2020, links_per_gap=2)
     path = tmp_path / "liu2020.xml"
-    ac.fileio.write_text_atomic(path, xml)
+    write_text_atomic(path, xml)
     m = mujoco.MjModel.from_xml_path(str(path))
     assert (m.njnt, m.ntendon, m.nu) == (2 * 2 * 4, 3, 3)  # a torsion hinge and a ball per joint
     d = mujoco.MjData(m)
@@ -524,11 +526,10 @@ def test_export_loads_back_in_mujoco(liu2020, tmp_path):
 
 
 def test_export_mjcf_cli(tmp_path):
-    cli = pytest.importorskip("activecath.cli")
+    from activecath.cli import main
+
     out = tmp_path / "cat.xml"
-    if "export-mjcf" not in open(cli.__file__).read():
-        pytest.skip("export-mjcf not wired into the CLI yet")
-    assert cli.main(["export-mjcf", "liu2020", "-o", str(out)]) in (0, None)
+    assert main(["export-mjcf", "liu2020", "-o", str(out)]) == 0
     assert mujoco.MjModel.from_xml_path(str(out)).ntendon == 3
 
 
@@ -753,7 +754,7 @@ def test_mujoco_warnings_stay_silent_and_a_bad_warm_start_retries_cold(liu2020, 
     model = ac.get_model("multibody", liu2020, obstacles=(wall,), links_per_gap=1)
     act = ac.Actuation(tensions=[5.0, 0.0, 0.0])
     good = model.solve(act)
-    state = dict(good.state, qpos=np.full_like(good.state["qpos"], 1e12))
+    state = dataclasses.replace(good.state, qpos=np.full_like(good.state.qpos, 1e12))
     shape = model.solve(act, initial_guess=dataclasses.replace(good, state=state))
     assert shape.info.converged and "retried" in shape.info.extra["warm_start"]
     np.testing.assert_allclose(shape.positions, good.positions, atol=1e-9)
@@ -829,7 +830,7 @@ def test_statics_tensions_match_mujocos_actuators(model, liu2020):
     m = model._configured_copy(control, act, statics=True)
     d = mujoco.MjData(m)
     d.ctrl[:] = np.where(control.mode != 0, control.value, 0.0)
-    mine = Workspace(model, m, d, control, act, contacts=True)
+    mine = Workspace(model._chain, m, d, control, act, contacts=True)
     theirs, _ = mine.balance(q, np.zeros(0))
     np.testing.assert_allclose(ours, theirs, rtol=1e-10, atol=1e-12 * np.max(np.abs(theirs)))
     np.testing.assert_allclose(tensions, mine.tensions, rtol=1e-12)

@@ -15,9 +15,10 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ...design import Catheter
-from ...geometry import bend_vector
-from ...units import MM
+from ...design.catheter import Catheter
+from ...design.geometry import bend_vector
+from ...design.units import MM
+from .._assemble import assemble, wire_displacements
 from ..base import (
     DISPLACEMENT,
     TENSION,
@@ -33,8 +34,10 @@ from ..base import (
     SolverInfo,
     WireControl,
 )
+from ..model import Guess
 from . import _kernels as K
 from ._layout import Layout, build_layout
+from ._rows import RowsOut, Tables, solve_rows
 
 __all__ = ["ConstantCurvatureBatch", "ConstantCurvatureModel", "ConstantCurvatureOptions"]
 
@@ -112,7 +115,7 @@ class ConstantCurvatureBatch(BatchResult):
 
 @dataclass(frozen=True, slots=True)
 class _Rows:
-    """Raw kernel output for a batch (see :func:`._kernels.solve_rows`)."""
+    """Raw kernel output for a batch (see :func:`._rows.solve_rows`; its :class:`._rows.RowsOut`)."""
 
     b: NDArray[np.float64]
     tip_positions: NDArray[np.float64]
@@ -195,9 +198,9 @@ class ConstantCurvatureModel(Model):
         self._wires = np.ascontiguousarray(wires, dtype=float)
         self._pieces = np.ascontiguousarray(pieces, dtype=float)
         self._types = np.ascontiguousarray(types, dtype=float)
-        self._tables = (lay.A, lay.G0, lay.kinv, np.ascontiguousarray(sec), self._wires, self._types,
-                        self._pieces, lay.unguided, lay.pair_pieces, lay.pair_info,
-                        float(lay.outer_radius), float(lay.backbone_strain_limit))
+        self._tables = Tables(lay.A, lay.G0, lay.kinv, np.ascontiguousarray(sec), self._wires, self._types,
+                              self._pieces, lay.unguided, lay.pair_pieces, lay.pair_info,
+                              float(lay.outer_radius), float(lay.backbone_strain_limit))
         self._chord = opts.wire_path == "chord"
         self._offsets3 = np.column_stack([lay.offsets, np.zeros(lay.n_wires)])
 
@@ -214,8 +217,8 @@ class ConstantCurvatureModel(Model):
         """
         B = T.shape[0] if D.shape[0] == 1 else D.shape[0]  # a 1-row array applies to every row
         rows = _Rows.empty(B, self._lay.n_sec, self._lay.n_wires)
-        K.solve_rows(D, T, self._tables, self._chord, float(self.options.tolerance),
-                     int(self.options.max_iterations), rows.arrays())
+        solve_rows(D, T, self._tables, self._chord, float(self.options.tolerance),
+                   int(self.options.max_iterations), RowsOut(*rows.arrays()))
         if B and rows.status.max() > K.NON_FINITE:
             _raise_bad_row(D, T, int(np.flatnonzero(rows.status > K.NON_FINITE)[0]))
         return rows
@@ -250,7 +253,7 @@ class ConstantCurvatureModel(Model):
         i, k = np.unravel_index(int(np.argmin(margin)), margin.shape)
         return int(i), int(k)
 
-    def _solve(self, actuation: Actuation, control: WireControl, initial_guess: Shape | None) -> Shape:
+    def _solve(self, actuation: Actuation, control: WireControl, guess: Guess) -> Shape:
         D = np.where(control.displaced, control.value, np.nan)[None]
         T = np.where(control.tensioned, control.value, np.nan)[None]
         return self._shape(self._solve_rows(D, T), 0)
@@ -274,7 +277,7 @@ class ConstantCurvatureModel(Model):
         paths = tuple(positions[f] + rotations[f] @ self._offsets3[i] for i, f in enumerate(lay.wire_faces))
         D = np.abs(rows.displacements[r][~np.isnan(rows.displacements[r])])
         delta = self._lay.inside - rows.wire_lengths[r]
-        return Shape(
+        return assemble(
             model=self.name,
             catheter=self.catheter,
             s=lay.s.copy(),
@@ -597,7 +600,7 @@ class ConstantCurvatureModel(Model):
         tau, res = nnls(J.T, rhs)
         scale = max(np.linalg.norm(rhs), 1e-30)
         delta = self.wire_shortening(b[None])[0]
-        displacements = delta + lay.compliance * tau
+        displacements = wire_displacements(False, np.nan, delta, lay.compliance * tau)  # none held
         check = self.solve(Actuation(tensions=tau), on_failure="flag")
         reached = check.info.extra["bend_vectors"]
         err = float(np.max(np.abs(reached - b.reshape(-1, 2)), initial=0.0))

@@ -14,7 +14,7 @@ Assumptions
   and untwisted when unloaded), integrated by the shared segment kernel
   (:mod:`._rod_kernels`, RK4, ``gap_steps`` steps per gap).
 - A guided wire is a sequence of straight chords between the holes of consecutive disks (the
-  faces of :func:`activecath.routing.wire_face_arc_lengths`), straight along the disk normal
+  faces of :func:`activecath.design.routing.wire_face_arc_lengths`), straight along the disk normal
   inside a thick disk's hole, ending at the upper face of its section's last disk. An
   unguided wire (``guided = false``) is one straight chord from the base plate's hole to its
   end disk's lower-face hole; it does not touch the disks in between. Below the base plate
@@ -102,17 +102,17 @@ cited for the catheter it describes.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
-from typing import Literal
+from dataclasses import dataclass, replace
+from typing import ClassVar, Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ...design import Catheter
-from ...geometry import arc_poses
-from ...routing import wire_face_arc_lengths
+from ...design.catheter import Catheter
+from ...design.geometry import nearest_rotations
+from ...design.routing import wire_face_arc_lengths
 from .. import _strategy as S
-from .._assemble import assemble
+from .._assemble import assemble, wire_displacements
 from ..base import (
     DISPLACEMENT,
     TENSION,
@@ -124,8 +124,10 @@ from ..base import (
     SolverInfo,
     WireControl,
 )
+from ..model import Guess
+from ..state import ModelState
 from . import _kernels as K
-from ._problem import DiskProblem
+from ._problem import DiskConstants, DiskProblem
 
 __all__ = ["DiskModel", "DiskOptions", "DiskState", "HysteresisLoop"]
 
@@ -199,7 +201,7 @@ class DiskOptions:
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
-class DiskState:
+class DiskState(ModelState):
     """What a solve leaves for the next one on a path (``Shape.state``).
 
     Attributes
@@ -212,11 +214,24 @@ class DiskState:
     warm : WarmState
         The strategy's per-level solutions (unknowns, local gap solutions, Jacobians) for the
         next solve's warm start.
+    wire_tensions, wire_displacements : ndarray (n_wires,)
+        The solve's puller tensions (N) and pulls (m): the command the next solve's sliding
+        directions are measured from (:meth:`DiskModel.sliding_directions`).
     """
 
+    model: ClassVar[str] = "disk"
     sliding: NDArray[np.float64]
     chord_tensions: NDArray[np.float64]
     warm: S.WarmState | None = None
+    wire_tensions: NDArray[np.float64] | None = None
+    wire_displacements: NDArray[np.float64] | None = None
+
+    def mismatch(self, model: Model) -> str | None:
+        n = model.catheter.wire_count
+        return (self.wrong_size("sliding", self.sliding, (n,))
+                or (None if self.wire_tensions is None else self.wrong_size("wire_tensions", self.wire_tensions, (n,)))
+                or (None if self.wire_displacements is None
+                    else self.wrong_size("wire_displacements", self.wire_displacements, (n,))))
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -257,6 +272,7 @@ class DiskModel(Model):
 
     name = "disk"
     capabilities = Capabilities(tip_force=True, tip_moment=True, gravity=False, wire_friction=True)
+    State = DiskState
     Options = DiskOptions
     assumptions = (
         "rigid disks of the design's thickness; load-free Cosserat rod between disks",
@@ -314,11 +330,19 @@ class DiskModel(Model):
             [self._offsets[:, 0], self._offsets[:, 1], spans[self._end_disk, 0]]
         )
         self._faces = [wire_face_arc_lengths(cat, i) for i in range(cat.wire_count)]
+        self._constants = DiskConstants(
+            catheter=cat, gap_len=self._gap_len, disk_t=self._disk_t, coarse_steps=self._coarse_steps,
+            max_level=self.max_level, offsets=self._offsets, end_disk=self._end_disk, guided=self._guided,
+            free=self._free, kse=self._kse, kbt=self._kbt, inv_ea=self._inv_ea, series=self._series,
+            straight=self._straight, lever=self._lever, pull_scale=self._pull_scale,
+            hole_scale=self._hole_scale, straight_holes=self._straight_holes, tolerance=opts.tolerance,
+            max_iterations=opts.max_iterations, local_max_iterations=opts.local_max_iterations,
+        )
 
     # --- layout ----------------------------------------------------------------------------
     def steps_at(self, level: int) -> NDArray[np.int64]:
         """RK4 steps of every gap at resolution ``level`` (1 = nominal)."""
-        return self._coarse_steps * (2**level)
+        return self._coarse_steps * (2**level)  # = DiskConstants.steps_at
 
     def _level(self, level: int) -> dict:
         """Sample arc lengths, sample map and wire rows at ``level`` (built once, then shared)."""
@@ -392,34 +416,32 @@ class DiskModel(Model):
         return self._gap_steps.copy()
 
     # --- history -----------------------------------------------------------------------------
-    def _previous(self, initial_guess: Shape | None) -> tuple[DiskState | None, Shape | None]:
-        if (
-            initial_guess is not None
-            and initial_guess.model == self.name
-            and isinstance(initial_guess.state, DiskState)
-            and initial_guess.catheter == self.catheter
-        ):
-            return initial_guess.state, initial_guess
-        return None, None
+    def _previous(self, previous: Guess | Shape | DiskState | None) -> DiskState | None:
+        if isinstance(previous, Guess):
+            return previous.state
+        if isinstance(previous, Shape):
+            return self.resolve_guess(previous).state
+        return previous
 
-    def sliding_directions(self, control: WireControl, previous: Shape | None) -> NDArray[np.float64]:
+    def sliding_directions(self, control: WireControl, previous: Guess | Shape | DiskState | None
+                           ) -> NDArray[np.float64]:
         """+1 (pulling) or -1 (releasing) per wire, from the change of its command.
 
         Compared with the previous state's puller tension (tension control) or pull
         (displacement control); an unchanged command (within 1e-12 relative) or a free wire
         keeps the previous direction. Without a previous state: ``initial_sliding``.
         """
-        state, prev = self._previous(previous)
+        state = self._previous(previous)
         n = self.catheter.wire_count
         start = 1.0 if self.options.initial_sliding == "pull" else -1.0
         if state is None:
             return np.full(n, start)
         sigma = state.sliding.copy()
         for i in range(n):
-            if control.mode[i] == TENSION:
-                before = prev.wire_tensions[i]
-            elif control.mode[i] == DISPLACEMENT:
-                before = prev.wire_displacements[i]
+            if control.mode[i] == TENSION and state.wire_tensions is not None:
+                before = state.wire_tensions[i]
+            elif control.mode[i] == DISPLACEMENT and state.wire_displacements is not None:
+                before = state.wire_displacements[i]
             else:
                 continue
             change = control.value[i] - before
@@ -429,16 +451,16 @@ class DiskModel(Model):
         return sigma
 
     # --- the solve -----------------------------------------------------------------------------
-    def _solve(self, actuation: Actuation, control: WireControl, initial_guess: Shape | None) -> Shape:
+    def _solve(self, actuation: Actuation, control: WireControl, guess: Guess) -> Shape:
         opts = self.options
-        state, _ = self._previous(initial_guess)
+        state = guess.state
         if actuation.wire_friction is not None:
             # the history-aware loop's state (activecath.models._history): its sliding
             # directions and coefficients drive this model's own capstan law at every hole
             sigma = actuation.wire_friction.sliding.copy()
             mu = actuation.wire_friction.coefficients if self.options.friction else np.zeros_like(self._mu)
         else:
-            sigma = self.sliding_directions(control, initial_guess)
+            sigma = self.sliding_directions(control, guess)
             mu = self._mu
         sm = sigma * mu
         held = control.displaced
@@ -446,7 +468,7 @@ class DiskModel(Model):
         pulls = np.where(held, control.value, 0.0)
         F = actuation.tip_force.astype(float)
         M = actuation.tip_moment.astype(float)
-        problem = DiskProblem(self, F, M, tau_fixed, pulls, held, sm, 0)
+        problem = DiskProblem(self._constants, F, M, tau_fixed, pulls, held, sm, 0)
         loads = np.concatenate([control.value * (control.mode != 0), control.mode.astype(float), F, M, sm])
         result, warm = S.solve_controlled(
             problem, warm=None if state is None else state.warm, loads=loads,
@@ -484,32 +506,6 @@ class DiskModel(Model):
         )
         return self._shape(aux, out.problem.level, tensions, slack, pulls, held, F, M, info, new_state)
 
-    def _arc_tip(self, tensions: NDArray[np.float64]) -> NDArray[np.float64]:
-        """Tip of the linear-beam constant-curvature shape for these tensions (a first guess
-        of the lever of the tip force): section bend = L_flex sum(tau r dir) / EI."""
-        cat = self.catheter
-        p, R = np.zeros(3), np.eye(3)
-        moments = tensions[:, None] * self._offsets[:, :2]
-        for k, sec in enumerate(cat.sections):
-            through = cat.wire_sections >= k
-            b = moments[through].sum(axis=0) * cat.flexible_lengths[k] / cat.backbone.bending_stiffness
-            theta = float(np.hypot(b[0], b[1]))
-            beta = float(np.arctan2(b[1], b[0]))
-            pl, Rl = arc_poses(theta / sec.length, beta, np.array([sec.length]))
-            p = p + R @ pl[0]
-            R = R @ Rl[0]
-        return p
-
-    def _cc_tension_guess(self, held, pulls, tensions) -> NDArray[np.float64]:
-        """Tensions of the constant-curvature model for the same control (a first guess)."""
-        from ..constant_curvature import ConstantCurvatureModel
-
-        cc = ConstantCurvatureModel(self.catheter)  # arc routing: closed form, fast
-        res = cc.solve_batch(displacements=np.where(held, pulls, np.nan)[None],
-                             tensions=np.where(held, np.nan, tensions)[None])
-        t = np.asarray(res.tensions[0], dtype=float)
-        return np.where(np.isfinite(t), t, 0.0)
-
     # --- output ------------------------------------------------------------------------------
     def _shape(self, mo, level, tensions, slack, pulls, held, F, M, info, state) -> Shape:
         cat = self.catheter
@@ -524,9 +520,7 @@ class DiskModel(Model):
         m_b = rows[mp["row"], 15:18].copy()
         # RK4 samples inside a gap are orthonormal only to the scheme's order; report the
         # nearest rotations (two Newton-Schulz steps; the disk frames are already projected)
-        for _ in range(2):
-            gram = np.einsum("nji,njk->nik", rotations, rotations)
-            rotations = 0.5 * np.einsum("nij,njk->nik", rotations, 3.0 * np.eye(3) - gram)
+        rotations = nearest_rotations(rotations, steps=2)
         # disk faces: the disk's own (projected) frame, lower faces one thickness down the axis
         face, k = mp["face"], mp["disk"][mp["face"]]
         rotations[face] = R_disk[k]
@@ -546,7 +540,8 @@ class DiskModel(Model):
         centers = p_disk - R_disk[:, :, 2] * (0.5 * self._disk_t)[:, None]
         stretch = mo.TL * self._inv_ea + self._series * mo.tau
         geometric = self._straight - mo.path
-        displacements = np.where(held, pulls, geometric + stretch)
+        displacements = wire_displacements(held, pulls, geometric, stretch)
+        state = replace(state, wire_tensions=tensions.copy(), wire_displacements=displacements.copy())
         wire_rows = lv["wire_rows"]
 
         def paths(shape: Shape):

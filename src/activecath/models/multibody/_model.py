@@ -36,11 +36,13 @@ the puller, which is the geometric shortening of the wire's path plus its own st
 The quasi-static solve (:mod:`._statics`) is a damped Newton root find of the generalized force
 balance at rest ``qfrc_passive - J_L^T tau + J_tip^T (f, m) + M J_com^T g = 0`` (``J_L`` the
 tendon Jacobians) together with the stroke of every taut pulled wire,
-``(L0 - L) + tau L_wire/EA = pull``, whose tension is an unknown. The Jacobian is finite
-differences in the joint coordinates (positions updated with ``mj_integratePos``; the factored
-Jacobian is reused while it contracts) and exact in the tensions. Which pulled wires are taut
-comes from the linearized chain (a cold start) or the warm start, then an active set; a Newton
-that stalls falls back on load continuation, all within a work budget (``max_jacobians``). The
+``(L0 - L) + tau L_wire/EA = pull``, whose tension is an unknown. It is solved by the
+shared strategy (:mod:`.._strategy`, the problem in :mod:`._problem`): the Jacobian is finite
+differences in the joint coordinates (positions updated with ``mj_integratePos``; carried by
+Broyden's update while the steps contract, since each one costs a force evaluation per degree
+of freedom) and exact in the tensions. Which pulled wires are taut comes from the linearized
+chain (a cold start) or the warm start, then the strategy's active set; a failed Newton falls
+back on a cold start and load continuation, all within a work budget (``max_jacobians``). The
 force tolerance ``force_tolerance`` is in N·m (every degree of freedom is rotational, so the
 residual is a joint torque). With obstacles (contacts), the solve instead settles the damped
 dynamics (``integrator``, default ``implicitfast``) with MuJoCo's actuators on a private copy
@@ -81,12 +83,11 @@ from __future__ import annotations
 
 import contextlib
 import copy
-import math
 import os
 import threading
 import warnings
 from collections.abc import Iterator, Sequence
-from dataclasses import dataclass, fields
+from dataclasses import fields
 from typing import Any, Literal
 
 import mujoco
@@ -94,7 +95,8 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation
 
-from ...design import Catheter
+from ...design.catheter import Catheter
+from .._assemble import assemble, wire_displacements
 from ..base import (
     DISPLACEMENT,
     TENSION,
@@ -107,12 +109,15 @@ from ..base import (
     WireControl,
     section_bends,
 )
+from ..model import Guess
 from ._history import PullHistory, run_pull_history
 from ._layout import ChainLayout, ChainSize, chain_layout, chain_size, dof_for_memory
-from ._obstacles import LumenObstacle, PlaneObstacle, TubeObstacle
-from ._obstacles import is_number as _is_real
-from ._spec import chain_spec, mjcf_text
-from ._statics import Workspace
+from ._options import MultibodyOptions
+from ._problem import polish, solve_statics
+from ._quiet import quiet_mujoco
+from ._spec import MjcfExport, MjcfReloadWarning, chain_spec, mjcf_text
+from ._state import MultibodyState
+from ._statics import Chain, Workspace
 
 __all__ = [
     "MjcfExport",
@@ -123,120 +128,6 @@ __all__ = [
     "mjcf_from_catheter",
     "simulate_pull",
 ]
-
-
-@dataclass(frozen=True, slots=True, kw_only=True)
-class MultibodyOptions:
-    """Numerical settings of the multibody model (SI).
-
-    Parameters
-    ----------
-    links_per_gap : int
-        Rigid links (joints) per backbone gap between two disks. The default 4 puts the tip
-        within 0.3 % of the deflection of the continuum limit (the ``disk`` model) at 30 deg on
-        Table I; 1 is the classic pseudo-rigid-body chain (4 % off there), 2 is within 1 %.
-    joint : {"ball", "hinges"}
-        ``"ball"``: ball joint (isotropic bending, EI/h) in series with a torsion hinge (total
-        twist stiffness GJ/h). ``"hinges"``: three hinges x, y, z (EI/h, EI/h, GJ/h).
-    solver : {"auto", "newton", "settle"}
-        Static solver: Newton on the force balance, or settling the damped dynamics. "auto"
-        settles when there are obstacles (contacts) and uses Newton otherwise.
-    force_tolerance : float or None
-        Largest out-of-balance joint torque accepted, N·m; None = 1e-9 rad times the smallest
-        joint stiffness (an angle error of about 1e-9 rad).
-    stroke_tolerance : float
-        Largest accepted error of a pulled wire's stroke, m.
-    max_iterations : int
-        Newton iterations per Newton solve (per load continuation step, per servo correction).
-    max_jacobians : int
-        Work budget of one solve: finite-difference Jacobians (each one force evaluation per
-        degree of freedom). Past it the solve stops, flagged not converged with what it tried.
-    servo_stiffness : float or None
-        Stiffness of the pull servo alone (settle solver, time history, exported MJCF), N/m;
-        None = 1e4 times the catheter's stiffness seen by the wire, EI / (r^2 L_flex).
-    force_limit : float
-        Largest wire tension the actuators may apply, N.
-    damping_time : float
-        Joint damping as a time constant, s (damping = stiffness x damping_time); dynamics and
-        the settle solver only.
-    timestep : float
-        s, dynamics and the settle solver.
-    integrator : {"discrete", "implicitfast", "implicit"}
-        MuJoCo integrator for dynamics and the settle solver. Default "implicitfast": with a
-        tendon pull servo, MuJoCo 4.0.1's "discrete" integrator never comes to rest (joint
-        velocities ~1e-4 rad/s persist and the force balance stalls at ~1e-8 N·m for Table I),
-        while "implicitfast" settles to 1e-11 N·m in ~2700 steps; with tension control both
-        settle alike.
-    max_settle_steps : int
-        Step budget of the settle solver.
-    ramp_steps : int
-        The settle solver ramps the actuation and loads in over this many steps, from the
-        warm start's actuation (or none).
-    obstacles : tuple of PlaneObstacle, TubeObstacle or LumenObstacle
-        Rigid walls in the scene (base frame).
-    max_dof : int
-        Largest chain (degrees of freedom) the model builds. Memory grows with its square and
-        MuJoCo's compile time roughly with its cube: the default 2400 needs about 0.7 GB and
-        20 s to build on a 2-core machine. A bigger chain is refused before anything is built,
-        with the estimate (:func:`activecath.models.multibody.chain_size`).
-    """
-
-    links_per_gap: int = 4
-    joint: Literal["ball", "hinges"] = "ball"
-    solver: Literal["auto", "newton", "settle"] = "auto"
-    force_tolerance: float | None = None
-    stroke_tolerance: float = 1e-10
-    max_iterations: int = 50
-    max_jacobians: int = 40
-    servo_stiffness: float | None = None
-    force_limit: float = 1e3
-    damping_time: float = 1e-3
-    timestep: float = 1e-4
-    integrator: Literal["discrete", "implicitfast", "implicit"] = "implicitfast"
-    max_settle_steps: int = 50_000
-    ramp_steps: int = 1000
-    obstacles: tuple[PlaneObstacle | TubeObstacle | LumenObstacle, ...] = ()
-    max_dof: int = 2400
-
-    def __post_init__(self) -> None:
-        if not (_is_int(self.links_per_gap) and 1 <= self.links_per_gap <= 200):
-            raise ValueError(f"links_per_gap must be an integer in 1..200, got {self.links_per_gap!r}")
-        if self.joint not in ("ball", "hinges"):
-            raise ValueError(f"joint must be 'ball' or 'hinges', got {self.joint!r}")
-        if self.solver not in ("auto", "newton", "settle"):
-            raise ValueError(f"solver must be 'auto', 'newton' or 'settle', got {self.solver!r}")
-        if self.integrator not in ("discrete", "implicitfast", "implicit"):
-            raise ValueError(
-                f"integrator must be 'discrete', 'implicitfast' or 'implicit', got {self.integrator!r}"
-            )
-        for name in ("stroke_tolerance", "force_limit", "damping_time", "timestep"):
-            value = getattr(self, name)
-            if not (_is_real(value) and math.isfinite(value) and value > 0):
-                raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
-        for name in ("force_tolerance", "servo_stiffness"):
-            value = getattr(self, name)
-            if value is not None and not (_is_real(value) and math.isfinite(value) and value > 0):
-                raise ValueError(f"{name} must be a finite number > 0 or None, got {value!r}")
-        for name in ("max_iterations", "max_jacobians", "max_settle_steps", "ramp_steps", "max_dof"):
-            value = getattr(self, name)
-            if not (_is_int(value) and value >= 1):
-                raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
-        try:
-            obstacles = tuple(self.obstacles)
-        except TypeError:
-            raise ValueError(
-                f"obstacles must be a tuple of PlaneObstacle, TubeObstacle or LumenObstacle, got {self.obstacles!r}"
-            ) from None
-        for k, ob in enumerate(obstacles):
-            if not isinstance(ob, (PlaneObstacle, TubeObstacle, LumenObstacle)):
-                raise ValueError(
-                    f"obstacles[{k}] must be a PlaneObstacle, TubeObstacle or LumenObstacle, got {type(ob).__name__}"
-                )
-        object.__setattr__(self, "obstacles", obstacles)
-
-
-def _is_int(value: object) -> bool:
-    return isinstance(value, (int, np.integer)) and not isinstance(value, bool)
 
 
 def wire_servo_gain(catheter: Catheter, servo_stiffness: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -283,6 +174,7 @@ class MultibodyModel(Model):
 
     name = "multibody"
     capabilities = Capabilities(tip_force=True, tip_moment=True, gravity=True)
+    State = MultibodyState
     Options = MultibodyOptions
     assumptions = (
         "rigid disks; the fixed base plate is welded to the world (paper Sec. IV, Fig. 6)",
@@ -364,6 +256,12 @@ class MultibodyModel(Model):
         self._L0 = cat.wire_inside_lengths
         self._c = cat.wire_compliances
         self._index(m)
+        self._chain = Chain(
+            tip_body=self._tip_body, tip_site=self._tip_site, base_body=int(self._body_ids[0]),
+            tendon_entry=self._tendon_entry, tendon_row=self._tendon_row, tendon_col=self._tendon_col,
+            rest_lengths=self._L0, compliance=self._c, force_tolerance=self._force_tol,
+            stroke_tolerance=opts.stroke_tolerance, force_limit=opts.force_limit,
+        )
         # MjData for the statics, one per concurrent solve, reused (an MjData costs ~1 ms).
         self._data_pool: list[mujoco.MjData] = []
         self._pool_lock = threading.Lock()
@@ -469,7 +367,7 @@ class MultibodyModel(Model):
         configured private copy and its data (settle)."""
         if self._solver == "settle":
             m = self._configured_copy(control, actuation, statics=True)
-            yield Workspace(self, m, mujoco.MjData(m), control, actuation, contacts=True,
+            yield Workspace(self._chain, m, mujoco.MjData(m), control, actuation, contacts=True,
                             max_jacobians=self.options.max_jacobians)
             return
         with self._pool_lock:
@@ -477,23 +375,23 @@ class MultibodyModel(Model):
         if d is None:
             d = mujoco.MjData(self.mj_model)
         try:
-            yield Workspace(self, self.mj_model, d, control, actuation, contacts=False,
+            yield Workspace(self._chain, self.mj_model, d, control, actuation, contacts=False,
                             max_jacobians=self.options.max_jacobians)
         finally:
             with self._pool_lock:
                 self._data_pool.append(d)
 
     # --- solving ----------------------------------------------------------------------------
-    def _solve(self, actuation: Actuation, control: WireControl, initial_guess: Shape | None) -> Shape:
+    def _solve(self, actuation: Actuation, control: WireControl, guess: Guess) -> Shape:
         opts = self.options
         limit = opts.force_limit
         if np.any(np.where(control.tensioned, control.value, 0.0) > limit):
             raise ModelInputError(f"model 'multibody': actuation.tensions exceed options.force_limit = {limit:g} N")
         with quiet_mujoco():
             with self._workspace(control, actuation) as ws:
-                shape = self._solve_in(ws, control, initial_guess)
-            if initial_guess is None or shape.info.converged:
-                return shape
+                shape = self._solve_in(ws, control, guess.state)
+            if guess.state is None or shape.info.converged or self._solver == "newton":
+                return shape  # (the strategy has tried a cold start itself)
             # A warm start never does worse than a cold one: retry from the straight catheter.
             with self._workspace(control, actuation) as ws:
                 cold = self._solve_in(ws, control, None)
@@ -502,30 +400,28 @@ class MultibodyModel(Model):
             extra = dict(shape.info.extra, warm_start="failed; retried from the straight catheter")
             return shape.with_info(extra=extra)
 
-    def _solve_in(self, ws: Workspace, control: WireControl, initial_guess: Shape | None) -> Shape:
+    def _solve_in(self, ws: Workspace, control: WireControl, state: MultibodyState | None) -> Shape:
         opts = self.options
         m, d = ws.m, ws.d
         q = m.qpos0.copy()  # the straight catheter (unit quaternions for ball joints)
         tensions_guess = None  # cold: the linearized chain's taut set
-        if (
-            initial_guess is not None
-            and initial_guess.model == self.name
-            and isinstance(initial_guess.state, dict)
-            and np.shape(initial_guess.state.get("qpos")) == (m.nq,)
-            and np.all(np.isfinite(initial_guess.state["qpos"]))
-        ):
-            q = np.array(initial_guess.state["qpos"], dtype=np.float64)
+        if state is not None:  # checked to fit this chain by Model.resolve_guess
+            q = np.array(state.qpos, dtype=np.float64)
             mujoco.mj_normalizeQuat(m, q)
-            same = np.array_equal(initial_guess.state.get("mode"), control.mode)
-            ws.ramp_from = np.array(initial_guess.state["ctrl"]) if same else None
+            same = state.mode is not None and np.array_equal(state.mode, control.mode)
+            ws.ramp_from = np.array(state.ctrl) if same and state.ctrl is not None else None
             if same:
-                tensions_guess = np.maximum(np.nan_to_num(initial_guess.wire_tensions), 0.0)
+                tensions_guess = np.maximum(np.nan_to_num(state.tensions), 0.0)
         held = control.displaced
         target = np.where(held, control.value, 0.0)
         settled = True
         corrections = 0
+        continuation_steps = active_rounds = 0
         if self._solver == "newton":
-            q, iterations, _, settled = ws.solve_static(q, tensions_guess, opts.max_iterations)
+            q, iterations, settled, continuation_steps, active_rounds = solve_statics(
+                ws, q, tensions_guess, state is not None, force_tolerance=self._force_tol,
+                stroke_tolerance=opts.stroke_tolerance, max_iterations=opts.max_iterations,
+                max_jacobians=opts.max_jacobians)
         else:
             q, iterations, corrections = self._settle_with_servo(ws, q)
         F, _ = ws.balance(q, ws.tensions[ws.taut])
@@ -551,7 +447,7 @@ class MultibodyModel(Model):
             message = (f"the damped dynamics became unstable while settling (residual {res:.3g} N·m); "
                        "try a smaller options.timestep or a larger options.damping_time")
         elif not ok_force:
-            tried = (f"{iterations} Newton iterations, {ws.continuation_steps} load continuation steps"
+            tried = (f"{iterations} Newton iterations, {continuation_steps} load continuation steps"
                      if self._solver == "newton" else f"{iterations} settle steps and Newton iterations")
             message = f"force balance not met after {tried}{budget} (residual {res:.3g} N·m)"
             if np.any(held) and tau.max() > opts.force_limit:
@@ -576,8 +472,8 @@ class MultibodyModel(Model):
                 "residual_units": "N·m (largest out-of-balance joint torque)",
                 "jacobians": ws.jacobians,
                 "force_evaluations": ws.evaluations,
-                "continuation_steps": ws.continuation_steps,
-                "active_set_rounds": ws.active_set_rounds,
+                "continuation_steps": continuation_steps,
+                "active_set_rounds": active_rounds,
                 "servo_corrections": corrections,
                 "servo_stiffness": self.servo_stiffness.copy(),
                 "servo_absorbed_stroke": absorbed,
@@ -588,9 +484,8 @@ class MultibodyModel(Model):
                 "max_penetration": penetration,
             },
         )
-        shape = self._shape_from_state(d, tau, info, pulls=np.where(held, target, np.nan))
-        shape.state.update(ctrl=ws.ctrl.copy(), mode=control.mode.copy())
-        return shape
+        return self._shape_from_state(d, tau, info, pulls=np.where(held, target, np.nan), ctrl=ws.ctrl.copy(),
+                                      mode=control.mode.copy())
 
     def _settle_with_servo(self, ws: Workspace, q: NDArray[np.float64]) -> tuple[NDArray[np.float64], int, int]:
         """The settle solver (obstacles): damped dynamics with the pull servos, polished by
@@ -607,7 +502,9 @@ class MultibodyModel(Model):
             if res > self._force_tol and not ws.unstable:
                 # Contacts that chatter or creep (frictionless ones especially) settle slowly:
                 # finish with Newton on the balance at rest, contacts included.
-                q_polish, _, it_polish, _ = ws.newton(q, np.zeros(0), opts.max_iterations)
+                q_polish, it_polish = polish(ws, q, force_tolerance=self._force_tol,
+                                             stroke_tolerance=opts.stroke_tolerance,
+                                             max_iterations=opts.max_iterations)
                 it += it_polish
                 F_polish, _ = ws.balance(q_polish, np.zeros(0))
                 if float(np.max(np.abs(F_polish))) < res:
@@ -626,9 +523,12 @@ class MultibodyModel(Model):
 
     # --- results ----------------------------------------------------------------------------
     def _shape_from_state(self, d: mujoco.MjData, tensions: NDArray[np.float64], info: SolverInfo,
-                          pulls: NDArray[np.float64]) -> Shape:
-        """The one place a :class:`Shape` is built: from MuJoCo data whose kinematics and
-        tendons are current, the wire tensions, and the commanded pulls (NaN = not held)."""
+                          pulls: NDArray[np.float64], ctrl: NDArray[np.float64] | None = None,
+                          mode: NDArray[np.int64] | None = None) -> Shape:
+        """The one place this model builds a :class:`Shape` (through :func:`.._assemble.assemble`):
+        from MuJoCo data whose kinematics and tendons are current, the wire tensions, the
+        commanded pulls (NaN = not held), and for a static solve the servo set points and the
+        control modes (its :class:`MultibodyState`)."""
         cat = self.catheter
         xpos, xmat = d.xpos, d.xmat.reshape(-1, 3, 3)
         b = self._sample_body
@@ -640,9 +540,8 @@ class MultibodyModel(Model):
         paths = tuple(d.site_xpos[ids].copy() for ids in self._site_ids)
         lengths = d.ten_length.copy()
         tau = np.array(tensions, dtype=np.float64)
-        actual = self._L0 - lengths + self._c * tau
         held = np.isfinite(pulls)
-        displacements = np.where(held, np.nan_to_num(pulls), actual)
+        displacements = wire_displacements(held, np.nan_to_num(pulls), self._L0 - lengths, self._c * tau)
         slack = held & (tau <= 0.0)
         theta, beta = section_bends(cat, self._s, rotations)
         curv = np.zeros((len(self._s), 3))
@@ -653,7 +552,7 @@ class MultibodyModel(Model):
             j = self._sample_joint[has]
             rel = np.einsum("nji,njk->nik", xmat[self._joint_parent[j]], xmat[self._joint_child[j]])
             curv[has] = Rotation.from_matrix(rel).as_rotvec() / self.layout.link_length[j, None]
-        return Shape(
+        return assemble(
             model=self.name,
             catheter=cat,
             s=self._s.copy(),
@@ -670,7 +569,7 @@ class MultibodyModel(Model):
             bending_directions=beta,
             curvatures=curv,
             info=info,
-            state={"qpos": d.qpos.copy()},
+            state=MultibodyState(qpos=d.qpos.copy(), tensions=tau.copy(), ctrl=ctrl, mode=mode),
         )
 
     # --- the paper's procedure --------------------------------------------------------------
@@ -783,53 +682,7 @@ class MultibodyModel(Model):
         return MjcfExport(xml=xml, warnings=notes)
 
 
-# --- MuJoCo's own messages ----------------------------------------------------------------------
-_quiet = threading.local()
-
-
-def _mujoco_warning(message: str) -> None:
-    """MuJoCo's warning hook: silent inside activecath (the data's warning counters carry the
-    information and our messages say what it means); elsewhere a Python warning, never
-    MuJoCo's default of printing and writing MUJOCO_LOG.TXT into the working directory."""
-    if getattr(_quiet, "depth", 0) == 0:
-        warnings.warn(f"MuJoCo: {message}", RuntimeWarning, stacklevel=2)
-
-
-@contextlib.contextmanager
-def quiet_mujoco() -> Iterator[None]:
-    """Inside activecath's calls MuJoCo's warnings are not printed (this thread)."""
-    _quiet.depth = getattr(_quiet, "depth", 0) + 1
-    try:
-        yield
-    finally:
-        _quiet.depth -= 1
-
-
-if mujoco.get_mju_user_warning() is None:  # leave a handler the user installed alone
-    mujoco.set_mju_user_warning(_mujoco_warning)
-
-
 # --- export -------------------------------------------------------------------------------------
-class MjcfReloadWarning(UserWarning):
-    """The exported MJCF is valid but MuJoCo's own XML parser could not load it back."""
-
-
-@dataclass(frozen=True, slots=True)
-class MjcfExport:
-    """An exported MJCF document and what to know about it.
-
-    Attributes
-    ----------
-    xml : str
-        A complete ``<mujoco>`` document in SI units.
-    warnings : tuple of str
-        E.g. that MuJoCo's XML parser cannot reload the file (a chain nested too deep).
-    """
-
-    xml: str
-    warnings: tuple[str, ...] = ()
-
-
 def export_mjcf(catheter: Catheter, **options: Any) -> MjcfExport:
     """The multibody model of ``catheter`` as MJCF, with the warnings that go with it.
 
