@@ -15,11 +15,11 @@ import numpy as np
 import pytest
 
 import activecath as ac
-from activecath.calibration import Recording, RecordingError, replay
-from activecath.calibration.replay import model_pulls, shifted
-from activecath.design import Tracker, replace
+from activecath.design.catheter import Tracker, replace
 from activecath.models import get_model
 from activecath.models._history import replay_rows
+from activecath.studies.calibration import Recording, RecordingError, replay
+from activecath.studies.calibration.replay import model_pulls, shifted
 
 DESIGN = Path(__file__).parents[1] / "data" / "one_section_friction.toml"
 STEP = 0.1  # s between rows
@@ -96,7 +96,7 @@ def test_latency_needs_time(design, recording):
 def test_half_loop_floor_registered_in_time(design, recording):
     # a frictionless robot has no loop: seen through a latency its loading and unloading
     # branches part at equal recorded pulls, and registering the pulls in time closes them
-    from activecath.calibration.pipeline import half_loop_floor
+    from activecath.studies.calibration.pipeline import half_loop_floor
 
     smooth = replace(design, wires=tuple(replace(w, friction_coefficient=0.0) for w in design.wires))
     made = replay(_late(smooth, 0.5 * STEP), recording)
@@ -108,7 +108,7 @@ def test_half_loop_floor_registered_in_time(design, recording):
 
 def test_optional_groups_set_what_they_name(design, recording):
     # each optional structural group reads back what it sets, on the part of the design it names
-    from activecath.calibration.fit import parameters_for
+    from activecath.studies.calibration.fit import parameters_for
 
     params = {p.name: p for p in parameters_for(design, recording, ("lengths", "wire_compliance",
                                                                      "disk_thickness", "latency"))}
