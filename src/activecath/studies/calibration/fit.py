@@ -7,13 +7,20 @@ Fitted by default (``DEFAULT_FIT``):
 - ``registration``: the tracker's rotation vector (``tracker_rotation_{x,y,z}_deg``) and origin
   (``tracker_translation_{x,y,z}_mm``);
 - ``marker_offset``: ``marker_offset_mm``, the marker's distance beyond the tip along its tangent;
+- ``latency``: ``tracker_latency_s``, the temporal registration (a row measured at ``t`` responds
+  to the recorded pulls at ``t + latency``; bounded to +-1 s; only for a recording with
+  ``time_s``);
 - ``zero_offset``: every pulled wire's ``zero_offset_<k>_mm``;
 - ``compliance``: ``series_compliance_section_<s>_mm_per_n``, the series compliance of the wires
   that end in section s;
 - ``friction``: ``friction_coefficient``, one for every wire.
 
-On request: ``modulus`` (``youngs_modulus_gpa`` of the backbone) and ``wire_angles``
-(``wire_angle_section_<s>_deg``, a rotation of section s's wires about the backbone).
+On request: ``modulus`` (``youngs_modulus_gpa`` of the backbone), ``wire_angles``
+(``wire_angle_section_<s>_deg``, a rotation of section s's wires about the backbone),
+``lengths`` (``section_length_<s>_mm``, each section's backbone length; disks keep their count)
+``wire_compliance`` (``series_compliance_<k>_mm_per_n``, each wire's own, in place of
+``compliance``'s one per section) and ``disk_thickness`` (``disk_thickness_section_<s>_mm``, the
+rigid length of each of section s's disks: what of the section does not bend).
 
 Method
 ------
@@ -23,6 +30,12 @@ its Jacobian is by forward differences, where the registration and marker column
 replay of the unchanged mechanics (they only move the predicted markers), so a Jacobian costs
 one replay per mechanical parameter. The registration starts from the Kabsch fit of the
 starting design's replay to the measurements (``scipy.spatial.transform.Rotation.align_vectors``).
+The latency starts where the measured single-wire loops close best (:func:`loop_latency`, from
+the data alone). With friction and other groups the fit runs in two stages: first every group but friction (the
+design's friction held: a smooth, history-free problem that finds the latency, registration and
+compliances), then every group from there (``max_evaluations`` each). Started far from the
+latency, the one-stage fit lands in a local minimum of friction's stick/slip (a latency makes
+the tip lead the recorded pulls, friction makes it lag them).
 Standard errors: ``sqrt(diag(s^2 (J^T J)^-1))`` with ``s^2 = |r|^2 / (m - n)`` at the solution
 (Gauss-Newton covariance); pairs whose correlation exceeds 0.95 in magnitude are flagged as not
 identifiable from this recording.
@@ -45,8 +58,12 @@ from .recording import Recording, RecordingError
 
 __all__ = ["DEFAULT_FIT", "OPTIONAL_FIT", "Fit", "Parameter", "fit_parameters", "parameters_for"]
 
-DEFAULT_FIT = ("registration", "marker_offset", "zero_offset", "compliance", "friction")
-OPTIONAL_FIT = ("modulus", "wire_angles")
+DEFAULT_FIT = ("registration", "marker_offset", "latency", "zero_offset", "compliance", "friction")
+OPTIONAL_FIT = ("modulus", "wire_angles", "lengths", "wire_compliance", "disk_thickness")
+
+#: The fitted latency stays within +- this, s (a servo-to-tracker lag of a second would be a
+#: broken set-up, not a registration).
+LATENCY_BOUND = 1.0
 
 #: Correlations above this (in magnitude) mark a pair as not identifiable.
 CORRELATED = 0.95
@@ -117,13 +134,17 @@ def parameters_for(cat: Catheter, recording: Recording, fit: tuple[str, ...] = D
         out.append(Parameter("marker_offset_mm", "mm", -50.0, 100.0, lambda c: _tracker(c).marker_offset / MM,
                              lambda c, v: replace(c, tracker=replace(_tracker(c), marker_offset=v * MM)),
                              mechanical=False))
+    if "latency" in fit and recording.time is not None:
+        out.append(Parameter("tracker_latency_s", "s", -LATENCY_BOUND, LATENCY_BOUND,
+                             lambda c: _tracker(c).latency,
+                             lambda c, v: replace(c, tracker=replace(_tracker(c), latency=v))))
     if "zero_offset" in fit:
         pulled = np.flatnonzero(np.all(np.isfinite(recording.pulls), axis=0))
         for i in pulled:
             out.append(Parameter(f"zero_offset_{i + 1}_mm", "mm", -50.0, 50.0,
                                  lambda c, i=i: c.wires[i].zero_offset / MM,
                                  lambda c, v, i=i: _set_wire(c, {i}, zero_offset=v * MM)))
-    if "compliance" in fit:
+    if "compliance" in fit and "wire_compliance" not in fit:
         for s in range(len(cat.sections)):
             wires = set(np.flatnonzero(cat.wire_sections == s).tolist())
             if not wires:
@@ -132,6 +153,11 @@ def parameters_for(cat: Catheter, recording: Recording, fit: tuple[str, ...] = D
             out.append(Parameter(f"series_compliance_section_{s + 1}_mm_per_n", "mm/N", 0.0, 50.0,
                                  lambda c, first=first: c.wires[first].series_compliance / MM,
                                  lambda c, v, wires=wires: _set_wire(c, wires, series_compliance=v * MM)))
+    if "wire_compliance" in fit:
+        for i in range(cat.wire_count):
+            out.append(Parameter(f"series_compliance_{i + 1}_mm_per_n", "mm/N", 0.0, 50.0,
+                                 lambda c, i=i: c.wires[i].series_compliance / MM,
+                                 lambda c, v, i=i: _set_wire(c, {i}, series_compliance=v * MM)))
     if "friction" in fit:
         every = set(range(cat.wire_count))
         out.append(Parameter("friction_coefficient", "", 0.0, 1.0, lambda c: c.wires[0].friction_coefficient,
@@ -155,6 +181,22 @@ def parameters_for(cat: Catheter, recording: Recording, fit: tuple[str, ...] = D
 
             out.append(Parameter(f"wire_angle_section_{s + 1}_deg", "deg", -60.0, 60.0,
                                  lambda c, first=first: (c.wires[first].angle - base[first]) / DEG, set_angle))
+    if "lengths" in fit:
+        for s, section in enumerate(cat.sections):
+            lo = section.disk_count * section.disk_thickness / MM if section.disk_thickness else 0.0
+            out.append(Parameter(f"section_length_{s + 1}_mm", "mm", max(0.5 * section.length / MM, lo + 1.0),
+                                 2.0 * section.length / MM, lambda c, s=s: c.sections[s].length / MM,
+                                 lambda c, v, s=s: replace(c, sections=tuple(
+                                     replace(q, length=v * MM) if j == s else q for j, q in enumerate(c.sections)))))
+    if "disk_thickness" in fit:
+        for s, section in enumerate(cat.sections):
+            # at most 80 % of the section rigid (the disks must leave gaps to bend in)
+            top = 0.8 * section.length / (section.disk_count + (1 if s == 0 else 0)) / MM
+            out.append(Parameter(f"disk_thickness_section_{s + 1}_mm", "mm", 0.0, top,
+                                 lambda c, s=s: c.sections[s].disk_thickness / MM,
+                                 lambda c, v, s=s: replace(c, sections=tuple(
+                                     replace(q, disk_thickness=v * MM) if j == s else q
+                                     for j, q in enumerate(c.sections))), start_if_zero=0.5))
     return out
 
 
@@ -203,7 +245,6 @@ def fit_parameters(cat: Catheter, recording: Recording, replay_tips: Callable[[C
     ``replay_tips(catheter)`` replays the recording and returns the tip positions (n, 3) and
     rotations (n, 3, 3) in the base frame (NaN where a row failed).
     """
-    from scipy.optimize import least_squares
     from tqdm import tqdm
 
     if recording.tips is None:
@@ -216,10 +257,62 @@ def fit_parameters(cat: Catheter, recording: Recording, replay_tips: Callable[[C
         raise RecordingError(f"{recording.source}: {recording.rows} rows give {m} measured coordinates, fewer "
                              f"than needed for {len(params)} parameters (more than {len(params) // 3 + 1} rows)")
     start = time.perf_counter()
-    cache: dict[bytes, tuple] = {}
-    mech = np.array([p.mechanical for p in params])
     counts = {"replays": 0, "evaluations": 0}
     bar = tqdm(desc="calibrate", unit="replay", disable=not progress, leave=False)
+    stages = [params]
+    if "friction" in fit and any(not p.name.startswith("friction") for p in params):
+        # history-free first (the design's friction held), then everything from there: started
+        # far from the latency, friction's stick/slip lands in a local minimum (a latency leads
+        # the pulls, friction lags them; tests/calibration/test_fit.py), while the smooth
+        # history-free problem finds the latency, registration and compliances on its own
+        stages.insert(0, [p for p in params if not p.name.startswith("friction")])
+    kabsch = "registration" in fit
+    if any(p.name == "tracker_latency_s" for p in params) and _tracker(cat).latency == 0.0:
+        cat = replace(cat, tracker=replace(_tracker(cat), latency=loop_latency(recording)))
+    for stage in stages:
+        cat, sol = _least_squares(cat, stage, recording, replay_tips, counts, bar, kabsch=kabsch,
+                                  max_evaluations=max_evaluations)
+        kabsch = False
+    bar.close()
+    J = sol.jac
+    dof = max(len(sol.fun) - len(params), 1)
+    s2 = float(sol.fun @ sol.fun) / dof
+    cov = np.linalg.pinv(J.T @ J) * s2
+    std = np.sqrt(np.clip(np.diag(cov), 0.0, None))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        corr = cov / np.outer(std, std)
+    corr = np.nan_to_num(corr)
+    flagged = tuple((params[i].name, params[j].name, float(corr[i, j])) for i in range(len(params))
+                    for j in range(i + 1, len(params)) if abs(corr[i, j]) > CORRELATED)
+    return Fit(catheter=cat, names=tuple(p.name for p in params), units=tuple(p.unit for p in params),
+               values=sol.x.copy(), std_errors=std, correlation=corr, not_identifiable=flagged,
+               cost_mm2=float(2 * sol.cost), evaluations=counts["evaluations"], replays=counts["replays"],
+               seconds=time.perf_counter() - start, message=str(sol.message))
+
+
+def loop_latency(recording: Recording, step: float = 0.01) -> float:
+    """The latency (s, on a ``step`` grid within +-LATENCY_BOUND / 2) that best closes the
+    recording's measured single-wire loops (the smallest half-loop floor,
+    :func:`.pipeline.half_loop_floor`), the fit's start; 0 without such loops or ``time_s``.
+    A model-free estimate: friction opens loops of its own, so the fit moves on from it."""
+    from .pipeline import half_loop_floor
+
+    if recording.time is None or recording.tips is None or half_loop_floor(recording) is None:
+        return 0.0
+    grid = np.round(np.arange(-0.5 * LATENCY_BOUND, 0.5 * LATENCY_BOUND + 0.5 * step, step), 9)
+    floors = [half_loop_floor(recording, float(L)) for L in grid]
+    return float(grid[int(np.nanargmin(np.array(floors, dtype=float)))])
+
+
+def _least_squares(cat: Catheter, params: list[Parameter], recording: Recording, replay_tips, counts, bar, *,
+                   kabsch: bool, max_evaluations: int):
+    """One bounded least-squares fit of ``params`` from ``cat``: (the fitted catheter, the
+    scipy solution); ``kabsch`` starts the registration from the Kabsch fit."""
+    from scipy.optimize import least_squares
+
+    measured = recording.tips
+    cache: dict[bytes, tuple] = {}
+    mech = np.array([p.mechanical for p in params])
 
     def tips_for(x):
         key = np.ascontiguousarray(x[mech]).tobytes()
@@ -233,7 +326,7 @@ def fit_parameters(cat: Catheter, recording: Recording, replay_tips: Callable[[C
             cache[key] = hit
         return hit
 
-    if "registration" in fit:
+    if kabsch:
         x_start = np.array([p.get(cat) for p in params])
         p0, R0 = tips_for(x_start)
         cat = _kabsch(cat, p0, R0, measured)
@@ -255,22 +348,7 @@ def fit_parameters(cat: Catheter, recording: Recording, replay_tips: Callable[[C
     steps = np.array([1e-3 if p.mechanical else 1e-6 for p in params])
     sol = least_squares(residual, x0, bounds=(lower, upper), method="trf", x_scale="jac", diff_step=steps,
                         max_nfev=max_evaluations, xtol=1e-6, ftol=1e-6)
-    bar.close()
-    J = sol.jac
-    dof = max(len(sol.fun) - len(params), 1)
-    s2 = float(sol.fun @ sol.fun) / dof
-    cov = np.linalg.pinv(J.T @ J) * s2
-    std = np.sqrt(np.clip(np.diag(cov), 0.0, None))
-    with np.errstate(invalid="ignore", divide="ignore"):
-        corr = cov / np.outer(std, std)
-    corr = np.nan_to_num(corr)
-    flagged = tuple((params[i].name, params[j].name, float(corr[i, j])) for i in range(len(params))
-                    for j in range(i + 1, len(params)) if abs(corr[i, j]) > CORRELATED)
-    final = _apply(cat, params, sol.x)
-    return Fit(catheter=final, names=tuple(p.name for p in params), units=tuple(p.unit for p in params),
-               values=sol.x.copy(), std_errors=std, correlation=corr, not_identifiable=flagged,
-               cost_mm2=float(2 * sol.cost), evaluations=counts["evaluations"], replays=counts["replays"],
-               seconds=time.perf_counter() - start, message=str(sol.message))
+    return _apply(cat, params, sol.x), sol
 
 
 def nan_safe(value: float) -> float | None:

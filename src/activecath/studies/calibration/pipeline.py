@@ -21,7 +21,7 @@ from ...design.files import load_design
 from ...design.units import MM
 from .fit import DEFAULT_FIT, Fit, fit_parameters, summary
 from .recording import Recording, RecordingError, load_recording
-from .replay import ReplayResult, _replay_with, model_pulls
+from .replay import ReplayResult, _replay_with, model_pulls, shifted
 
 __all__ = ["Calibration", "calibrate", "half_loop_floor"]
 
@@ -42,6 +42,20 @@ class Calibration:
     validation_before: ReplayResult | None
     model: str
 
+    def floors(self) -> dict[str, Any]:
+        """The data's half-loop floor (:func:`half_loop_floor`), mm, of the training and
+        validation recordings: with the pulls as recorded and registered in time by the
+        calibrated latency (None where a recording has no single-wire phases)."""
+        latency = self.catheter.tracker.latency if self.catheter.tracker is not None else 0.0
+        out = {}
+        for name, r in (("train", self.train), ("validation", self.validation)):
+            if r is not None:
+                timed = r.recording.time is not None
+                out[name] = {"recorded": _mm(half_loop_floor(r.recording)),
+                             "registered": _mm(half_loop_floor(r.recording, latency)) if timed else None,
+                             "latency_s": latency}
+        return out
+
     def as_json(self, calibrated_design: str | None = None) -> dict[str, Any]:
         """``{parameters, train, validation, calibrated_design, ...}`` (the CLI's ``--json``)."""
         return {
@@ -51,6 +65,7 @@ class Calibration:
             "uncalibrated": {"train": self.train_before.metrics,
                              "validation": None if self.validation_before is None else self.validation_before.metrics},
             "not_identifiable": [{"parameters": [a, b], "correlation": c} for a, b, c in self.fit.not_identifiable],
+            "half_loop_floor_mm": self.floors(),
             "calibrated_design": calibrated_design,
             "model": self.model,
             "replays": self.fit.replays,
@@ -58,8 +73,12 @@ class Calibration:
         }
 
 
-def half_loop_floor(recording: Recording) -> float | None:
+def half_loop_floor(recording: Recording, latency: float = 0.0) -> float | None:
     """RMS of half the loading/unloading gap of the measured marker at equal pulls, m.
+
+    ``latency`` (s) registers the pulls in time first (the design's ``[tracker] latency_s``:
+    each row's pulls are the recording's at ``time_s + latency``, :func:`.replay.shifted`), so
+    the floor is that of the loops the model is asked to follow; 0 takes the pulls as recorded.
 
     In every single-wire phase (one wire alone changes its pull) the rows up to the largest
     pull are the loading branch, those after it the unloading branch; at each loading row whose
@@ -78,14 +97,15 @@ def half_loop_floor(recording: Recording) -> float | None:
 
     view = _View()
     view.recording = recording
+    pulls = shifted(recording.pulls, recording.time, latency) if latency else recording.pulls
     halves = []
     for _, wire, rows in single_wire_phases(view):
-        pull = recording.pulls[rows, wire]
+        pull = pulls[rows, wire]
         top = int(np.argmax(pull))
         if top < 2 or top > len(rows) - 3:
             continue
         up, down = rows[: top + 1], rows[top:]
-        pu, pd = recording.pulls[up, wire], recording.pulls[down, wire]
+        pu, pd = pulls[up, wire], pulls[down, wire]
         order = np.argsort(pd)
         lo, hi = pd.min(), pd.max()
         for r, p in zip(up, pu, strict=True):
