@@ -17,7 +17,7 @@ import pytest
 import activecath as ac
 from activecath.design.catheter import Tracker, replace
 from activecath.models import get_model
-from activecath.models._history import replay_rows
+from activecath.models.history import replay_rows
 from activecath.studies.calibration import Recording, RecordingError, replay
 from activecath.studies.calibration.replay import model_pulls, shifted
 

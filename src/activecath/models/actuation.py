@@ -59,7 +59,7 @@ class WireFriction:
     the routing (Till, Aloi & Rucker, IJRR 38(7) 2019, Sec. 5.2.1, normal load per length
     ``tau |kappa|``; the capstan law integrated along the wrap), ``wrap(s)`` the total turning
     of the routing's tangent from the base to s. The history-aware replay
-    (:mod:`activecath.models._history`) gives it from the previous row's shape.
+    (:mod:`activecath.models.history`) gives it from the previous row's shape.
 
     Parameters
     ----------
@@ -128,7 +128,7 @@ class Actuation:
     wire_compliances : array_like, shape (n_wires,), optional
         Stretch per newton of each whole wire for this solve, m/N, >= 0, in place of the
         design's ``Catheter.wire_compliances`` (None = the design's). The history-aware replay
-        (:mod:`activecath.models._history`) gives a sliding wire the compliance its capstan
+        (:mod:`activecath.models.history`) gives a sliding wire the compliance its capstan
         friction makes it look like, and a stuck one zero; only models whose capabilities say
         ``wire_compliances`` accept it.
 

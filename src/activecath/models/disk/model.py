@@ -29,7 +29,7 @@ Assumptions
   (the wire slides toward the puller, so tension falls from the puller toward the tip) and -1
   while it is released. Between holes the tension is constant. ``Shape.wire_tensions`` is the
   tension at the puller.
-- ``Actuation.wire_friction`` (the history-aware replay, :mod:`.._history`) sets the sliding
+- ``Actuation.wire_friction`` (the history-aware replay, :mod:`..history`) sets the sliding
   directions and coefficients instead (its wrap profile is not used: this model has the wrap at
   each hole from its own chords).
 - Static friction (stick): a wire's sliding direction is set by how its command changed from
@@ -455,7 +455,7 @@ class DiskModel(Model):
         opts = self.options
         state = guess.state
         if actuation.wire_friction is not None:
-            # the history-aware loop's state (activecath.models._history): its sliding
+            # the history-aware loop's state (activecath.models.history): its sliding
             # directions and coefficients drive this model's own capstan law at every hole
             sigma = actuation.wire_friction.sliding.copy()
             mu = actuation.wire_friction.coefficients if self.options.friction else np.zeros_like(self._mu)

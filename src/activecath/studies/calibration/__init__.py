@@ -2,7 +2,7 @@
 
 A *recording* (:mod:`.recording`) lists what was commanded row by row and where a tracker saw
 the tip. :func:`replay` predicts every row in order on a design, carrying each wire's friction
-state from row to row (:mod:`activecath.models._history`); :func:`calibrate` fits the
+state from row to row (:mod:`activecath.models.history`); :func:`calibrate` fits the
 parameters nobody can measure (registration, marker offset, zero offsets, compliance,
 friction) by bounded nonlinear least squares and writes a design that replays alone.
 """

@@ -7,24 +7,9 @@ from pathlib import Path
 import numpy as np
 
 from ...design.units import MM
+from .loops import shifted, single_wire_phases
 
-__all__ = ["replay_figure", "single_wire_phases"]
-
-
-def single_wire_phases(result) -> list[tuple[str, int, np.ndarray]]:
-    """Phases in which one wire alone changes its pull: (label, wire index, row indices)."""
-    rec = result.recording
-    labels = np.asarray(rec.phase, dtype=object)
-    out = []
-    for label in dict.fromkeys(rec.phase):
-        rows = np.flatnonzero(labels == label)
-        if not label or len(rows) < 4:
-            continue
-        span = np.nan_to_num(np.ptp(rec.pulls[rows], axis=0))
-        moving = np.flatnonzero(span > 0.2 * MM)
-        if len(moving) == 1:
-            out.append((label, int(moving[0]), rows))
-    return out
+__all__ = ["replay_figure"]
 
 
 def _plt():
@@ -63,13 +48,11 @@ def replay_figure(result, path: Path, *, title: str = "") -> Path:
     ax.set_xlabel("time (s)" if rec.time is not None else "row")
     ax.set_ylabel("tip error (mm)")
     ax = axes[2]
-    from .replay import shifted
-
     tracker = result.catheter.tracker
     latency = 0.0 if tracker is None else tracker.latency
     # the pulls the model was given (registered in time), so a loop shows what the model follows
     pulls = shifted(rec.pulls, rec.time, latency)
-    for j, (_, wire, rows) in enumerate(single_wire_phases(result)[:6]):
+    for j, (_, wire, rows) in enumerate(single_wire_phases(result.recording)[:6]):
         pull = pulls[rows, wire] / MM
         rest_p = pred[rows[0]]
         ax.plot(pull, np.linalg.norm(pred[rows] - rest_p, axis=1), "-", lw=1, color=f"C{j}",

@@ -293,9 +293,9 @@ def fit_parameters(cat: Catheter, recording: Recording, replay_tips: Callable[[C
 def loop_latency(recording: Recording, step: float = 0.01) -> float:
     """The latency (s, on a ``step`` grid within +-LATENCY_BOUND / 2) that best closes the
     recording's measured single-wire loops (the smallest half-loop floor,
-    :func:`.pipeline.half_loop_floor`), the fit's start; 0 without such loops or ``time_s``.
+    :func:`.loops.half_loop_floor`), the fit's start; 0 without such loops or ``time_s``.
     A model-free estimate: friction opens loops of its own, so the fit moves on from it."""
-    from .pipeline import half_loop_floor
+    from .loops import half_loop_floor
 
     if recording.time is None or recording.tips is None or half_loop_floor(recording) is None:
         return 0.0

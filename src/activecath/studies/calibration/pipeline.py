@@ -14,14 +14,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from ...design.catheter import Catheter, replace
 from ...design.files import load_design
 from ...design.units import MM
 from .fit import DEFAULT_FIT, Fit, fit_parameters, summary
+from .loops import half_loop_floor
 from .recording import Recording, RecordingError, load_recording
-from .replay import ReplayResult, _replay_with, model_pulls, shifted
+from .replay import ReplayResult, _replay_with, model_pulls
 
 __all__ = ["Calibration", "calibrate", "half_loop_floor"]
 
@@ -71,48 +70,6 @@ class Calibration:
             "replays": self.fit.replays,
             "fit_seconds": self.fit.seconds,
         }
-
-
-def half_loop_floor(recording: Recording, latency: float = 0.0) -> float | None:
-    """RMS of half the loading/unloading gap of the measured marker at equal pulls, m.
-
-    ``latency`` (s) registers the pulls in time first (the design's ``[tracker] latency_s``:
-    each row's pulls are the recording's at ``time_s + latency``, :func:`.replay.shifted`), so
-    the floor is that of the loops the model is asked to follow; 0 takes the pulls as recorded.
-
-    In every single-wire phase (one wire alone changes its pull) the rows up to the largest
-    pull are the loading branch, those after it the unloading branch; at each loading row whose
-    pull the unloading branch also reaches, the measured marker of the unloading branch is
-    interpolated at that pull, and half the distance between the two is taken. A model without
-    history predicts one position per pull, so it misses a loop by at least half its width:
-    this is the floor such a model cannot beat on these rows. None without such phases.
-    """
-    from .figures import single_wire_phases
-
-    if recording.tips is None:
-        return None
-
-    class _View:
-        pass
-
-    view = _View()
-    view.recording = recording
-    pulls = shifted(recording.pulls, recording.time, latency) if latency else recording.pulls
-    halves = []
-    for _, wire, rows in single_wire_phases(view):
-        pull = pulls[rows, wire]
-        top = int(np.argmax(pull))
-        if top < 2 or top > len(rows) - 3:
-            continue
-        up, down = rows[: top + 1], rows[top:]
-        pu, pd = pulls[up, wire], pulls[down, wire]
-        order = np.argsort(pd)
-        lo, hi = pd.min(), pd.max()
-        for r, p in zip(up, pu, strict=True):
-            if lo <= p <= hi:
-                other = np.array([np.interp(p, pd[order], recording.tips[down][order, a]) for a in range(3)])
-                halves.append(0.5 * np.linalg.norm(recording.tips[r] - other))
-    return float(np.sqrt(np.mean(np.square(halves)))) if halves else None
 
 
 def _load(design, recording, need_tips: bool) -> tuple[Catheter, Recording]:

@@ -5,7 +5,7 @@ recorded pulls at ``time_s + latency``, interpolated linearly over the recording
 clamped at its ends, less each wire's ``zero_offset``; the latency is the design's
 ``[tracker] latency_s``, the temporal registration of tracker and servos), carried ``marker_offset`` along the tip
 tangent and mapped into the tracker's frame by the design's ``[tracker]`` registration. The
-rows are solved by the history-aware loop (:mod:`activecath.models._history`), so a wire's
+rows are solved by the history-aware loop (:mod:`activecath.models.history`), so a wire's
 friction state (sliding direction or stuck) passes from one row to the next.
 
 Metrics (mm unless named otherwise)
@@ -33,6 +33,7 @@ from numpy.typing import NDArray
 from ...design.catheter import Catheter, Tracker
 from ...design.files import load_design
 from ...design.units import MM
+from .loops import shifted
 from .recording import Recording, RecordingError, load_recording
 
 __all__ = ["ReplayResult", "motions", "replay", "replay_metrics", "shifted"]
@@ -129,24 +130,6 @@ def replay_metrics(errors_xyz: NDArray[np.float64] | None, motion: tuple[str, ..
     }
 
 
-def shifted(values: NDArray[np.float64], time: NDArray[np.float64] | None, latency: float) -> NDArray[np.float64]:
-    """Each column of ``values`` (n, k) at ``time + latency``: linear interpolation over the
-    recording's own times, clamped at its first and last rows (NaN columns stay NaN). With
-    ``latency == 0`` the values themselves (bit for bit)."""
-    if latency == 0.0:
-        return values
-    if time is None:
-        raise RecordingError("tracker latency_s needs a recording with time_s")
-    out = values.copy()
-    # repeated times would make np.interp's abscissa non-increasing: keep each time's last row
-    keep = np.append(np.diff(time) > 0, True)
-    t = time[keep]
-    for k in range(values.shape[1]):
-        if np.all(np.isfinite(values[:, k])):
-            out[:, k] = np.interp(time + latency, t, values[keep, k])
-    return out
-
-
 def _latency(catheter: Catheter, recording: Recording) -> float:
     latency = 0.0 if catheter.tracker is None else catheter.tracker.latency
     if latency != 0.0 and recording.time is None:
@@ -207,7 +190,7 @@ def replay(design: str | os.PathLike[str] | Catheter, recording: str | os.PathLi
 def _replay_with(solver, cat: Catheter, rec: Recording, *, progress: bool = False) -> ReplayResult:
     from tqdm import tqdm
 
-    from ...models._history import replay_rows
+    from ...models.history import replay_rows
 
     pulls = model_pulls(cat, rec)
     n = rec.rows
