@@ -345,3 +345,23 @@ def test_kernels_take_layout_structs_not_long_argument_lists():
         if len(node.args.args) + len(node.args.kwonlyargs) > MAX_KERNEL_ARGUMENTS
     ]
     assert not long, "jitted functions with more than about 20 arguments (pass a layout struct):\n" + "\n".join(long)
+
+
+def test_public_names_resolve_to_what_they_name():
+    """``activecath.<name>`` for every name of ``__all__``: the modules are modules, the rest
+    are the classes and functions of their modules (a lazy table that hands out a module for
+    a function of the same name fails here)."""
+    import importlib
+    import types
+
+    import activecath
+
+    modules = {"ik", "workspace"}
+    for name in activecath.__all__:
+        value = getattr(activecath, name)
+        if name in modules:
+            assert isinstance(value, types.ModuleType), name
+        else:
+            assert not isinstance(value, types.ModuleType), f"activecath.{name} is a module"
+            home = importlib.import_module(f"activecath.{activecath._EXPORTS[name]}")
+            assert getattr(home, name) is value, name

@@ -113,11 +113,14 @@ if TYPE_CHECKING:  # what static tools see; at run time the names load lazily
     from .studies.calibration.replay import replay
 
 
-def lazy_exports(package: str, where: dict[str, str], namespace: dict[str, Any], public: list[str]):
+def lazy_exports(package: str, where: dict[str, str], namespace: dict[str, Any], public: list[str],
+                 modules: frozenset[str] = frozenset()):
     """PEP 562 ``__getattr__`` and ``__dir__`` for ``package``: name -> submodule in ``where``.
 
     A name is imported from its submodule on first use and then kept in ``namespace``; a name
-    that is its submodule's own (``"ik": "kinematics.ik"``) is the submodule itself.
+    in ``modules`` (``"ik": "kinematics.ik"``), or one that names its submodule exactly
+    (``"x": "x"``), is the submodule itself, otherwise the submodule's attribute of that name
+    (``"replay": "studies.calibration.replay"`` is the function).
     Shared by this package and :mod:`activecath.studies.report`.
     """
 
@@ -127,7 +130,7 @@ def lazy_exports(package: str, where: dict[str, str], namespace: dict[str, Any],
         except KeyError:
             raise AttributeError(f"module {package!r} has no attribute {name!r}") from None
         submodule = importlib.import_module(f"{package}.{module}")
-        value = submodule if module.rpartition(".")[2] == name else getattr(submodule, name)
+        value = submodule if (name in modules or module == name) else getattr(submodule, name)
         namespace[name] = value
         return value
 
@@ -137,4 +140,5 @@ def lazy_exports(package: str, where: dict[str, str], namespace: dict[str, Any],
     return __getattr__, __dir__
 
 
-__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS, globals(), __all__)
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS, globals(), __all__,
+                                   modules=frozenset({"ik", "workspace"}))
