@@ -23,8 +23,8 @@ import numpy as np
 import pytest
 
 import activecath as ac
-from activecath.models.history import FrictionState, replay_rows, wrap_angles
 from activecath.models.base import WireFriction
+from activecath.models.history import FrictionState, replay_rows, wrap_angles
 
 DESIGN = Path(__file__).parents[1] / "data" / "one_section_friction.toml"
 
