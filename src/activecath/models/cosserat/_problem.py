@@ -21,7 +21,7 @@ from .._strategy import Problem
 from . import _kernels as K
 
 if TYPE_CHECKING:  # pragma: no cover
-    from .model import CosseratModel
+    from ._constants import CosseratConstants
 
 __all__ = ["CosseratProblem", "Evaluation"]
 
@@ -36,21 +36,24 @@ class Evaluation:
 
 
 class CosseratProblem(Problem):
-    def __init__(self, model: CosseratModel, actuation, control, level: int, span_factor=None) -> None:
-        self.model = model
+    """One load case at one level; it reads the model's frozen :class:`CosseratConstants`."""
+
+    def __init__(self, constants: CosseratConstants, actuation, control, level: int, max_level: int,
+                 nominal_steps: int, span_factor=None) -> None:
+        self.c = constants
         self.actuation = actuation
         self.control = control
         self.level = level
-        self.max_level = model.max_level
-        opts = model.options
-        self.tolerance = opts.tolerance
-        self.max_iterations = opts.max_iterations
+        self.max_level = max_level
+        self.nominal_steps = nominal_steps
+        self.tolerance = constants.tolerance
+        self.max_iterations = constants.max_iterations
         self.held = control.displaced.copy()
-        self.pull_scale = model._pull_scale
+        self.pull_scale = constants.pull_scale
         # the design's wire compliances, or this solve's (Actuation.wire_compliances)
-        self.compliance = model._compliance if actuation.wire_compliances is None else actuation.wire_compliances
-        self.span_factor = model.span_factors(actuation) if span_factor is None else span_factor
-        self.plan = model.plan(level)
+        self.compliance = constants.compliance if actuation.wire_compliances is None else actuation.wire_compliances
+        self.span_factor = constants.span_factors(actuation) if span_factor is None else span_factor
+        self.plan = constants.plan(level)
         self._args_key = None
         self._args = None
         self._cold_tau = None
@@ -59,21 +62,22 @@ class CosseratProblem(Problem):
     def at_level(self, level: int) -> CosseratProblem:
         if level == self.level:
             return self
-        other = CosseratProblem(self.model, self.actuation, self.control, level, span_factor=self.span_factor)
+        other = CosseratProblem(self.c, self.actuation, self.control, level, self.max_level, self.nominal_steps,
+                                span_factor=self.span_factor)
         other._cold_tau = self._cold_tau
         return other
 
     def cost(self, want_jacobian: bool, unknowns: int) -> float:
         # one unit = one pass at the nominal level; each sensitivity column costs ~1/3 pass
-        ratio = self.plan.steps_total / max(self.model.nominal_steps, 1)
+        ratio = self.plan.steps_total / max(self.nominal_steps, 1)
         return ratio * (1.0 + (unknowns / 3.0 if want_jacobian else 0.0))
 
     # --- vectors ------------------------------------------------------------------------------
     def cold_guess(self, scale: float) -> NDArray[np.float64]:
-        g = np.empty(3 + self.model.catheter.wire_count)
-        g[:3] = self.model._straight_moment(self.actuation, scale)
+        g = np.empty(3 + self.c.catheter.wire_count)
+        g[:3] = self.c.straight_moment(self.actuation, scale)
         if self._cold_tau is None:
-            self._cold_tau = self.model._cold_tensions(self.control)
+            self._cold_tau = self.c.cold_tensions(self.control)
         g[3:] = self._cold_tau * scale
         held_taut = self.held & ~(g[3:] > 0)
         g[3:][held_taut] = 1e-3 * max(scale, 1e-3)
@@ -104,11 +108,11 @@ class CosseratProblem(Problem):
     def _arguments(self, taut, scale):
         key = (taut.tobytes(), scale)
         if key != self._args_key:
-            m = self.model
+            m = self.c
             lay = m.layout
             c = self.control
             unknown_design = np.flatnonzero(taut)
-            f, point, y0 = m._loads(self.actuation, scale)
+            f, point, y0 = m.loads(self.actuation, scale)
             tensions = np.where(c.tensioned, c.value * scale, 0.0)
             self._args = (
                 np.ascontiguousarray(tensions[lay.order]),
@@ -116,19 +120,19 @@ class CosseratProblem(Problem):
                 self.actuation.tip_moment * scale,
                 c.value[unknown_design] * scale,
                 self.compliance[unknown_design],
-                m._straight[unknown_design] - lay.s0,
-                m._pull_scale[unknown_design],
+                m.straight[unknown_design] - lay.s0,
+                m.pull_scale[unknown_design],
             )
             self._args_key = key
         return self._args
 
     def evaluate(self, x, g, taut, scale, want_jacobian):
-        m = self.model
+        m = self.c
         lay, plan = m.layout, self.plan
         tensions, unknown, y0, point, f, m_tip, target, comp, straight, ks = self._arguments(taut, scale)
         samples = np.empty((plan.rows, RK.STATE_SIZE))
         r, J, y, lengths_sorted = K.residual(
-            x, tensions, unknown, y0, (lay.span_len, lay.span_rigid, lay.span_nw, m._kse, m._kbt, lay.offsets),
+            x, tensions, unknown, y0, (lay.span_len, lay.span_rigid, lay.span_nw, m.kse, m.kbt, lay.offsets),
             (plan.span_steps, plan.span_row), (point, f), want_jacobian, samples, m_tip, m.catheter.length,
             (target, comp, straight, ks), self.span_factor,
         )
@@ -137,11 +141,11 @@ class CosseratProblem(Problem):
 
     def path_lengths(self, aux: Evaluation) -> NDArray[np.float64]:
         """Wire path lengths inside the catheter, m (the base plate piece included)."""
-        return aux.lengths + self.model.layout.s0
+        return aux.lengths + self.c.layout.s0
 
     def pull_miss(self, aux, g, scale):
-        m = self.model
-        shortening = m._straight - self.path_lengths(aux)
+        m = self.c
+        shortening = m.straight - self.path_lengths(aux)
         tau = np.where(self.held, g[3:], 0.0)
         return np.where(self.held, self.control.value * scale - (shortening + self.compliance * tau), 0.0)
 

@@ -114,7 +114,8 @@ from ..base import (
 from ..model import Guess
 from . import _kernels as K
 from ._batch import BatchSolves
-from ._plan import Layout, Plan, make_layout, make_plan
+from ._constants import CosseratConstants
+from ._plan import Layout, Plan, make_layout
 from ._problem import CosseratProblem
 from ._sensitivity import Sensitivities
 from ._state import CosseratState
@@ -257,12 +258,8 @@ class CosseratModel(BatchSolves, Sensitivities, Model):
         self._kbt = np.array([bb.bending_stiffness, bb.bending_stiffness, bb.torsional_stiffness])
         self.layout: Layout = make_layout(cat, steps=opts.steps, min_steps_per_span=opts.min_steps_per_span,
                                           rigid=opts.disks == "rigid", disk_mass=opts.disk_mass)
-        self._plans: dict[int, Plan] = {}
         self._levels: tuple[K.Level, K.Level, K.Detail] | None = None  # the two kernel levels
         self._fast_structs: tuple | None = None  # the fast lane's fixed kernel arguments
-        self.nominal_steps = self.plan(1).steps_total
-        coarse_total = self.plan(0).steps_total
-        self.max_level = max(1, int(math.floor(math.log2(max(opts.max_steps / max(coarse_total, 1), 2.0)))))
         self._straight = cat.wire_inside_lengths
         self._compliance = cat.wire_compliances
         self._pull_scale = cat.wire_pull_stiffness
@@ -271,25 +268,24 @@ class CosseratModel(BatchSolves, Sensitivities, Model):
         self._eye3 = np.eye(3)
         self._zero3 = np.zeros(3)
         self._zero_points = np.zeros((len(self.layout.span_len), 3))
+        #: what a solve reads (the problem takes this, not the model)
+        self.constants = CosseratConstants(
+            catheter=cat, layout=self.layout, kse=self._kse, kbt=self._kbt, straight=self._straight,
+            compliance=self._compliance, pull_scale=self._pull_scale, y_base=self._y_base, zero3=self._zero3,
+            zero_points=self._zero_points, tolerance=opts.tolerance, max_iterations=opts.max_iterations)
+        self.nominal_steps = self.plan(1).steps_total
+        coarse_total = self.plan(0).steps_total
+        self.max_level = max(1, int(math.floor(math.log2(max(opts.max_steps / max(coarse_total, 1), 2.0)))))
 
     # --- layout ----------------------------------------------------------------------------
     def span_factors(self, actuation: Actuation) -> NDArray[np.float64]:
-        """Per-span tension factors of the wires (sorted order, ``Layout.order``) for the
-        actuation's wire friction, shape (n_spans, n_wires); (0, n_wires) without friction.
-        Each span takes the factor at its midpoint (spans are the gaps between disks)."""
-        fr = actuation.wire_friction
-        lay = self.layout
-        if fr is None:
-            return np.zeros((0, self.catheter.wire_count))
-        mid = lay.span_start + 0.5 * lay.span_len
-        return np.ascontiguousarray(fr.factors(mid)[:, lay.order])
+        """Per-span tension factors of the wires for the actuation's wire friction
+        (:meth:`._constants.CosseratConstants.span_factors`)."""
+        return self.constants.span_factors(actuation)
 
     def plan(self, level: int) -> Plan:
         """The integration plan at resolution ``level`` (built once, then shared)."""
-        plan = self._plans.get(level)
-        if plan is None:
-            plan = self._plans.setdefault(level, make_plan(self.layout, level))
-        return plan
+        return self.constants.plan(level)
 
     # --- the batch kernel's structs (:func:`._kernels.solve_rows`) --------------------------------
     def _kernel_rod(self, f, point, compliance=None) -> K.Rod:
@@ -317,36 +313,10 @@ class CosseratModel(BatchSolves, Sensitivities, Model):
 
     # --- loads ------------------------------------------------------------------------------
     def _loads(self, actuation: Actuation, scale: float = 1.0):
-        """(f per length, point forces per span end, y_start) for scaled loads.
-
-        Loads are linear in ``scale``; without gravity the distributed and point loads are the
-        model's shared zero arrays (read-only for callers)."""
-        lay = self.layout
-        g = actuation.gravity
-        y = self._y_base.copy()
-        F = actuation.tip_force
-        if g is None:
-            y[12] = F[0] * scale
-            y[13] = F[1] * scale
-            y[14] = F[2] * scale
-            return self._zero3, self._zero_points, y
-        f = self.catheter.backbone.mass_per_length * g * scale
-        point = lay.disk_mass[:, None] * g[None, :] * scale
-        y[12:15] = F * scale + f * (self.catheter.length - lay.s0) + point.sum(axis=0)
-        return f, point, y
+        return self.constants.loads(actuation, scale)
 
     def _straight_moment(self, actuation: Actuation, scale: float) -> NDArray[np.float64]:
-        """Base moment from the moment balance of the straight catheter (levers along z):
-        M + e_z x (L F + L^2 f / 2 + sum lever_j P_j), with e_z x v = (-v_y, v_x, 0)."""
-        lay = self.layout
-        L = self.catheter.length - lay.s0
-        F = actuation.tip_force
-        v = L * F
-        if actuation.gravity is not None:
-            f, point, _ = self._loads(actuation, 1.0)
-            v = v + 0.5 * L**2 * f + (lay.disk_lever[:, None] * point).sum(axis=0)
-        M = actuation.tip_moment
-        return np.array([M[0] - v[1], M[1] + v[0], M[2]]) * scale
+        return self.constants.straight_moment(actuation, scale)
 
     def _moment_balance(self, actuation: Actuation, s, positions) -> NDArray[np.float64]:
         """Base moment m(s0) that balances the external loads on a given backbone geometry.
@@ -370,16 +340,7 @@ class CosseratModel(BatchSolves, Sensitivities, Model):
         return m
 
     def _cold_tensions(self, control: WireControl) -> NDArray[np.float64]:
-        """Tensions of the constant-curvature solution (a first guess for pull control)."""
-        if not np.any(control.displaced):
-            return np.where(control.tensioned, control.value, 0.0)
-        from ..constant_curvature import ConstantCurvatureModel
-
-        cc = ConstantCurvatureModel(self.catheter)
-        result = cc.solve_batch(displacements=np.where(control.displaced, control.value, np.nan)[None],
-                                tensions=np.where(control.tensioned, control.value, np.nan)[None])
-        t = np.asarray(result.tensions[0], dtype=float)
-        return np.where(np.isfinite(t), t, 0.0)
+        return self.constants.cold_tensions(control)
 
     def _check_routing(self, control: WireControl) -> None:
         """Refuse actuated unguided wires: this model routes every wire along the backbone."""
@@ -480,7 +441,8 @@ class CosseratModel(BatchSolves, Sensitivities, Model):
 
     def _controlled(self, actuation, control, warm, span_factor=None):
         opts = self.options
-        problem = CosseratProblem(self, actuation, control, 0, span_factor=span_factor)
+        problem = CosseratProblem(self.constants, actuation, control, 0, self.max_level, self.nominal_steps,
+                                  span_factor=span_factor)
         budget = S.Budget(opts.max_work)
         return S.solve_controlled(
             problem, warm=warm, loads=self._load_vector(actuation, control), budget=budget,
