@@ -132,6 +132,127 @@ def initial_state(p, R):
     return y
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def tendon_constitutive_newton(nb, mb, na, tensions, offsets, kse, kbt, vu, A, g):
+    """Newton on the tendon constitutive system of the module docstring: the body-frame strains
+    ``vu = (v, u)`` (6, in: the first guess, out: the solution) at which the backbone's own
+    wrench plus the first ``na`` tendons' pull balances the cut's total wrench ``(nb, mb)``
+    (body frame). The one implementation (the hot loop of :func:`integrate_spans`,
+    :func:`backbone_strains`, the cosserat strain maximum).
+
+    ``A`` (6, 6) holds on return the Cholesky factor of the last Jacobian (lower triangle, the
+    diagonal as reciprocals: the hot loop's chord predictor reuses it); ``g`` (6,) is scratch.
+    Stops when a step is below ``_CONSTRAINT_TOL`` (curvature steps weighted by 1e-3 m) or
+    after ``_CONSTRAINT_MAXIT`` iterations.
+    """
+    for _ in range(_CONSTRAINT_MAXIT):
+        # residual g and the lower triangle of the SPD Jacobian A
+        for a in range(6):
+            for b in range(a + 1):
+                A[a, b] = 0.0
+        for a in range(3):
+            A[a, a] = kse[a]
+            A[3 + a, 3 + a] = kbt[a]
+            g[a] = kse[a] * vu[a] - nb[a]
+            g[3 + a] = kbt[a] * vu[3 + a] - mb[a]
+        g[2] -= kse[2]
+        ux = vu[3]
+        uy = vu[4]
+        uz = vu[5]
+        for i in range(na):
+            tau = tensions[i]
+            if tau == 0.0:
+                continue
+            rx = offsets[i, 0]
+            ry = offsets[i, 1]
+            rz = offsets[i, 2]
+            wx = vu[0] + uy * rz - uz * ry
+            wy = vu[1] + uz * rx - ux * rz
+            wz = vu[2] + ux * ry - uy * rx
+            inv = 1.0 / np.sqrt(wx * wx + wy * wy + wz * wz)
+            tx = wx * inv
+            ty = wy * inv
+            tz = wz * inv
+            g[0] += tau * tx
+            g[1] += tau * ty
+            g[2] += tau * tz
+            g[3] += tau * (ry * tz - rz * ty)
+            g[4] += tau * (rz * tx - rx * tz)
+            g[5] += tau * (rx * ty - ry * tx)
+            # P = tau (I - t t^T)/|w| = d(tau t)/dv; d(tau t)/du = -P [r]x
+            s_ = tau * inv
+            P00 = s_ * (1.0 - tx * tx)
+            P01 = -s_ * tx * ty
+            P02 = -s_ * tx * tz
+            P11 = s_ * (1.0 - ty * ty)
+            P12 = -s_ * ty * tz
+            P22 = s_ * (1.0 - tz * tz)
+            # C = [r]x P (block (u-rows, v-cols)); block (u, u) = C [r]x^T
+            C00 = -rz * P01 + ry * P02
+            C01 = -rz * P11 + ry * P12
+            C02 = -rz * P12 + ry * P22
+            C10 = rz * P00 - rx * P02
+            C11 = rz * P01 - rx * P12
+            C12 = rz * P02 - rx * P22
+            C20 = -ry * P00 + rx * P01
+            C21 = -ry * P01 + rx * P11
+            C22 = -ry * P02 + rx * P12
+            A[0, 0] += P00
+            A[1, 0] += P01
+            A[1, 1] += P11
+            A[2, 0] += P02
+            A[2, 1] += P12
+            A[2, 2] += P22
+            A[3, 0] += C00
+            A[3, 1] += C01
+            A[3, 2] += C02
+            A[4, 0] += C10
+            A[4, 1] += C11
+            A[4, 2] += C12
+            A[5, 0] += C20
+            A[5, 1] += C21
+            A[5, 2] += C22
+            # (C [r]x^T)[a, b] = C[a, :] . ([r]x)[b, :]... written out:
+            # [r]x rows: (0, -rz, ry), (rz, 0, -rx), (-ry, rx, 0)
+            A[3, 3] += -rz * C01 + ry * C02
+            A[4, 3] += -rz * C11 + ry * C12
+            A[4, 4] += rz * C10 - rx * C12
+            A[5, 3] += -rz * C21 + ry * C22
+            A[5, 4] += rz * C20 - rx * C22
+            A[5, 5] += -ry * C20 + rx * C21
+        # A is symmetric positive definite (the Hessian of the convex
+        # strain energy plus sum tau |w_i|): Cholesky, A = L L^T in place
+        for cc in range(6):
+            d = A[cc, cc]
+            for j2 in range(cc):
+                d -= A[cc, j2] * A[cc, j2]
+            d = 1.0 / np.sqrt(d)
+            A[cc, cc] = d  # the diagonal holds the reciprocal of L's
+            for r in range(cc + 1, 6):
+                s2 = A[r, cc]
+                for j2 in range(cc):
+                    s2 -= A[r, j2] * A[cc, j2]
+                A[r, cc] = s2 * d
+        for r in range(6):
+            s2 = g[r]
+            for j2 in range(r):
+                s2 -= A[r, j2] * g[j2]
+            g[r] = s2 * A[r, r]
+        for r in range(5, -1, -1):
+            s2 = g[r]
+            for j2 in range(r + 1, 6):
+                s2 -= A[j2, r] * g[j2]
+            g[r] = s2 * A[r, r]
+        step_size = 0.0
+        for a in range(6):
+            vu[a] -= g[a]
+            sc = 1.0 if a < 3 else 1e-3
+            if abs(g[a]) * sc > step_size:
+                step_size = abs(g[a]) * sc
+        if step_size < _CONSTRAINT_TOL:
+            break
+
+
 @njit(cache=True, error_model="numpy")
 def integrate_spans(
     y, Y, span_len, span_steps, span_rigid, span_nw, span_row, point_force, kse, kbt, f, l,
@@ -280,112 +401,7 @@ def integrate_spans(
                                 g[r] = s2 * A[r, r]
                             for a in range(6):
                                 vu[a] += g[a]
-                        for _ in range(_CONSTRAINT_MAXIT):
-                            # residual g and the lower triangle of the SPD Jacobian A
-                            for a in range(6):
-                                for b in range(a + 1):
-                                    A[a, b] = 0.0
-                            for a in range(3):
-                                A[a, a] = kse[a]
-                                A[3 + a, 3 + a] = kbt[a]
-                                g[a] = kse[a] * vu[a] - nb[a]
-                                g[3 + a] = kbt[a] * vu[3 + a] - mb[a]
-                            g[2] -= kse[2]
-                            ux = vu[3]
-                            uy = vu[4]
-                            uz = vu[5]
-                            for i in range(na):
-                                tau = tensions[i]
-                                if tau == 0.0:
-                                    continue
-                                rx = offsets[i, 0]
-                                ry = offsets[i, 1]
-                                rz = offsets[i, 2]
-                                wx = vu[0] + uy * rz - uz * ry
-                                wy = vu[1] + uz * rx - ux * rz
-                                wz = vu[2] + ux * ry - uy * rx
-                                inv = 1.0 / np.sqrt(wx * wx + wy * wy + wz * wz)
-                                tx = wx * inv
-                                ty = wy * inv
-                                tz = wz * inv
-                                g[0] += tau * tx
-                                g[1] += tau * ty
-                                g[2] += tau * tz
-                                g[3] += tau * (ry * tz - rz * ty)
-                                g[4] += tau * (rz * tx - rx * tz)
-                                g[5] += tau * (rx * ty - ry * tx)
-                                # P = tau (I - t t^T)/|w| = d(tau t)/dv; d(tau t)/du = -P [r]x
-                                s_ = tau * inv
-                                P00 = s_ * (1.0 - tx * tx)
-                                P01 = -s_ * tx * ty
-                                P02 = -s_ * tx * tz
-                                P11 = s_ * (1.0 - ty * ty)
-                                P12 = -s_ * ty * tz
-                                P22 = s_ * (1.0 - tz * tz)
-                                # C = [r]x P (block (u-rows, v-cols)); block (u, u) = C [r]x^T
-                                C00 = -rz * P01 + ry * P02
-                                C01 = -rz * P11 + ry * P12
-                                C02 = -rz * P12 + ry * P22
-                                C10 = rz * P00 - rx * P02
-                                C11 = rz * P01 - rx * P12
-                                C12 = rz * P02 - rx * P22
-                                C20 = -ry * P00 + rx * P01
-                                C21 = -ry * P01 + rx * P11
-                                C22 = -ry * P02 + rx * P12
-                                A[0, 0] += P00
-                                A[1, 0] += P01
-                                A[1, 1] += P11
-                                A[2, 0] += P02
-                                A[2, 1] += P12
-                                A[2, 2] += P22
-                                A[3, 0] += C00
-                                A[3, 1] += C01
-                                A[3, 2] += C02
-                                A[4, 0] += C10
-                                A[4, 1] += C11
-                                A[4, 2] += C12
-                                A[5, 0] += C20
-                                A[5, 1] += C21
-                                A[5, 2] += C22
-                                # (C [r]x^T)[a, b] = C[a, :] . ([r]x)[b, :]... written out:
-                                # [r]x rows: (0, -rz, ry), (rz, 0, -rx), (-ry, rx, 0)
-                                A[3, 3] += -rz * C01 + ry * C02
-                                A[4, 3] += -rz * C11 + ry * C12
-                                A[4, 4] += rz * C10 - rx * C12
-                                A[5, 3] += -rz * C21 + ry * C22
-                                A[5, 4] += rz * C20 - rx * C22
-                                A[5, 5] += -ry * C20 + rx * C21
-                            # A is symmetric positive definite (the Hessian of the convex
-                            # strain energy plus sum tau |w_i|): Cholesky, A = L L^T in place
-                            for cc in range(6):
-                                d = A[cc, cc]
-                                for j2 in range(cc):
-                                    d -= A[cc, j2] * A[cc, j2]
-                                d = 1.0 / np.sqrt(d)
-                                A[cc, cc] = d  # the diagonal holds the reciprocal of L's
-                                for r in range(cc + 1, 6):
-                                    s2 = A[r, cc]
-                                    for j2 in range(cc):
-                                        s2 -= A[r, j2] * A[cc, j2]
-                                    A[r, cc] = s2 * d
-                            for r in range(6):
-                                s2 = g[r]
-                                for j2 in range(r):
-                                    s2 -= A[r, j2] * g[j2]
-                                g[r] = s2 * A[r, r]
-                            for r in range(5, -1, -1):
-                                s2 = g[r]
-                                for j2 in range(r + 1, 6):
-                                    s2 -= A[j2, r] * g[j2]
-                                g[r] = s2 * A[r, r]
-                            step_size = 0.0
-                            for a in range(6):
-                                vu[a] -= g[a]
-                                sc = 1.0 if a < 3 else 1e-3
-                                if abs(g[a]) * sc > step_size:
-                                    step_size = abs(g[a]) * sc
-                            if step_size < _CONSTRAINT_TOL:
-                                break
+                        tendon_constitutive_newton(nb, mb, na, tensions, offsets, kse, kbt, vu, A, g)
                         have_factor = True
                         for a in range(3):
                             nb_prev[a] = nb[a]
@@ -634,12 +650,36 @@ def rigid_transfer(y0, Y0, length, f):
     return y, Y
 
 
-def backbone_strains(states, tendon_counts, kse, kbt, offsets, tensions, tolerance=1e-8):
+@njit(cache=True, error_model="numpy")
+def _strain_rows(nb, mb, tau, counts, offsets, kse, kbt, v, u):
+    """:func:`tendon_constitutive_newton` for every row of :func:`backbone_strains` (v, u: first
+    guesses in, solutions out; a row without tension keeps its first guess, which is exact)."""
+    A = np.empty((6, 6))
+    g = np.empty(6)
+    vu = np.empty(6)
+    for q in range(nb.shape[0]):
+        loaded = False
+        for i in range(counts[q]):
+            if tau[q, i] != 0.0:
+                loaded = True
+        if not loaded:
+            continue
+        for a in range(3):
+            vu[a] = v[q, a]
+            vu[3 + a] = u[q, a]
+        tendon_constitutive_newton(nb[q], mb[q], counts[q], tau[q], offsets, kse, kbt, vu, A, g)
+        for a in range(3):
+            v[q, a] = vu[a]
+            u[q, a] = vu[3 + a]
+    return v, u
+
+
+def backbone_strains(states, tendon_counts, kse, kbt, offsets, tensions):
     """Backbone strains and own wrench at many states (vectorized numpy, for reporting).
 
-    Solves the tendon constitutive system of the module docstring for every row by Newton
-    (the same equations as the hot loop of :func:`integrate_spans`, batched here because it
-    runs once per reported shape). Row q uses the first ``tendon_counts[q]`` tendons.
+    Solves the tendon constitutive system of the module docstring for every row by the one
+    Newton of the hot loop (:func:`tendon_constitutive_newton`), from every tendon along the
+    tangent. Row q uses the first ``tendon_counts[q]`` tendons.
 
     Parameters
     ----------
@@ -673,33 +713,11 @@ def backbone_strains(states, tendon_counts, kse, kbt, offsets, tensions, toleran
     # first guess: every tendon along the tangent
     v = (nb - tau.sum(axis=1)[:, None] * e3) / kse + e3
     u = (mb - np.einsum("nw,wk->nk", tau, np.cross(offsets, e3))) / kbt
-    hat = np.zeros((nt, 3, 3))
-    hat[:, 0, 1], hat[:, 0, 2], hat[:, 1, 2] = -offsets[:, 2], offsets[:, 1], -offsets[:, 0]
-    hat -= hat.transpose(0, 2, 1)
-    eye = np.eye(3)
-    for _ in range(50):
-        if nt == 0 or not np.any(tau):
-            break
-        w = v[:, None, :] + np.cross(u[:, None, :], offsets[None, :, :])
-        norm = np.linalg.norm(w, axis=2)
-        t = w / norm[..., None]
-        g = np.concatenate([
-            kse * (v - e3) + np.einsum("nw,nwk->nk", tau, t) - nb,
-            kbt * u + np.einsum("nw,nwk->nk", tau, np.cross(offsets[None], t)) - mb,
-        ], axis=1)
-        P = (tau / norm)[..., None, None] * (eye - t[..., :, None] * t[..., None, :])
-        A = np.zeros((n, 6, 6))
-        A[:, :3, :3] = np.diag(kse) + P.sum(axis=1)
-        Ph = P @ hat[None]  # (n, n_t, 3, 3)
-        A[:, :3, 3:] = -Ph.sum(axis=1)
-        A[:, 3:, :3] = (hat[None] @ P).sum(axis=1)
-        A[:, 3:, 3:] = np.diag(kbt) - (hat[None] @ Ph).sum(axis=1)
-        step = np.linalg.solve(A, g[..., None])[..., 0]
-        v = v - step[:, :3]
-        u = u - step[:, 3:]
-        # the same stopping rule as the hot loop: a step this small leaves an error ~ step^2
-        if max(np.max(np.abs(step[:, :3])), 1e-3 * np.max(np.abs(step[:, 3:]))) < tolerance:
-            break
+    if nt and np.any(tau):
+        counts = np.minimum(np.asarray(tendon_counts, dtype=np.int64), nt)
+        v, u = _strain_rows(np.ascontiguousarray(nb), np.ascontiguousarray(mb), np.ascontiguousarray(tau), counts,
+                            np.ascontiguousarray(offsets, dtype=np.float64), np.asarray(kse, dtype=np.float64),
+                            np.asarray(kbt, dtype=np.float64), np.ascontiguousarray(v), np.ascontiguousarray(u))
     n_b = np.einsum("nij,nj->ni", R, kse * (v - e3))
     m_b = np.einsum("nij,nj->ni", R, kbt * u)
     return n_b, m_b, v, u

@@ -26,8 +26,7 @@ from numba import njit
 
 from .. import _newton as NK
 from .. import _strategy_kernels as SK
-from .._linalg import solve_small
-from .._rod_kernels import STATE_SIZE, integrate_spans
+from .._rod_kernels import STATE_SIZE, integrate_spans, tendon_constitutive_newton
 
 __all__ = ["Detail", "Level", "Rod", "RowOutputs", "Rows", "Settings", "WarmRow", "last_row_outputs",
            "no_last_row_outputs", "no_warm", "residual", "row_outputs", "shoot", "solve_rows"]
@@ -206,24 +205,17 @@ def _newton_solve(x0, J0, near, tol, max_it, tensions, unknown, y_start, level, 
 @njit(cache=True, error_model="numpy")
 def _bend_strain_max(samples, tendon_counts, offsets, tau, kse, kbt, radius, skip):
     """Largest |u_bend| * radius over sample states (the tendon constitutive law solved at each,
-    as :func:`.._rod_kernels.backbone_strains` does, each sample's Newton started from the
+    by :func:`.._rod_kernels.tendon_constitutive_newton`, each sample's Newton started from the
     previous sample's strains); rows with ``skip`` are left out (rigid pieces carry no
     curvature; repeated span starts)."""
     best = 0.0
-    nt = offsets.shape[0]
     A = np.zeros((6, 6))
-    g = np.zeros((6, 1))
+    g = np.zeros(6)
+    vu = np.zeros(6)
     nb = np.zeros(3)
     mb = np.zeros(3)
     v = np.zeros(3)
     u = np.zeros(3)
-    P = np.zeros((3, 3))
-    PH = np.zeros((3, 3))
-    H = np.zeros((max(nt, 1), 3, 3))  # [r_i]x, constant
-    for i in range(nt):
-        rx, ry, rz = offsets[i, 0], offsets[i, 1], offsets[i, 2]
-        H[i, 0, 1], H[i, 0, 2], H[i, 1, 0] = -rz, ry, rz
-        H[i, 1, 2], H[i, 2, 0], H[i, 2, 1] = -rx, -ry, rx
     have = False
     for q in range(samples.shape[0]):
         if skip[q]:
@@ -259,63 +251,13 @@ def _bend_strain_max(samples, tendon_counts, offsets, tau, kse, kbt, radius, ski
                 v[a] = nb[a] / kse[a] + (1.0 if a == 2 else 0.0)
                 u[a] = mb[a] / kbt[a]
         else:
-            for _ in range(30):
-                for a in range(6):
-                    g[a, 0] = 0.0
-                    for b in range(6):
-                        A[a, b] = 0.0
-                for a in range(3):
-                    g[a, 0] = kse[a] * (v[a] - (1.0 if a == 2 else 0.0)) - nb[a]
-                    g[3 + a, 0] = kbt[a] * u[a] - mb[a]
-                    A[a, a] = kse[a]
-                    A[3 + a, 3 + a] = kbt[a]
-                for i in range(na):
-                    rx, ry, rz = offsets[i, 0], offsets[i, 1], offsets[i, 2]
-                    w0 = v[0] + u[1] * rz - u[2] * ry
-                    w1 = v[1] + u[2] * rx - u[0] * rz
-                    w2 = v[2] + u[0] * ry - u[1] * rx
-                    inv = 1.0 / np.sqrt(w0 * w0 + w1 * w1 + w2 * w2)
-                    t0, t1, t2 = w0 * inv, w1 * inv, w2 * inv
-                    ti = tau[i]
-                    g[0, 0] += ti * t0
-                    g[1, 0] += ti * t1
-                    g[2, 0] += ti * t2
-                    g[3, 0] += ti * (ry * t2 - rz * t1)
-                    g[4, 0] += ti * (rz * t0 - rx * t2)
-                    g[5, 0] += ti * (rx * t1 - ry * t0)
-                    sc = ti * inv
-                    P[0, 0] = sc * (1.0 - t0 * t0)
-                    P[1, 1] = sc * (1.0 - t1 * t1)
-                    P[2, 2] = sc * (1.0 - t2 * t2)
-                    P[0, 1] = P[1, 0] = -sc * t0 * t1
-                    P[0, 2] = P[2, 0] = -sc * t0 * t2
-                    P[1, 2] = P[2, 1] = -sc * t1 * t2
-                    Hi = H[i]
-                    for a in range(3):
-                        for b in range(3):
-                            acc = 0.0
-                            for c in range(3):
-                                acc += P[a, c] * Hi[c, b]
-                            PH[a, b] = acc
-                    for a in range(3):
-                        for b in range(3):
-                            A[a, b] += P[a, b]
-                            A[a, 3 + b] -= PH[a, b]
-                            hp = 0.0
-                            hph = 0.0
-                            for c in range(3):
-                                hp += Hi[a, c] * P[c, b]
-                                hph += Hi[a, c] * PH[c, b]
-                            A[3 + a, b] += hp
-                            A[3 + a, 3 + b] -= hph
-                step = solve_small(A, g)
-                big = 0.0
-                for a in range(3):
-                    v[a] -= step[a, 0]
-                    u[a] -= step[3 + a, 0]
-                    big = max(big, abs(step[a, 0]), 1e-3 * abs(step[3 + a, 0]))
-                if big < 1e-8:
-                    break
+            for a in range(3):
+                vu[a] = v[a]
+                vu[3 + a] = u[a]
+            tendon_constitutive_newton(nb, mb, na, tau, offsets, kse, kbt, vu, A, g)
+            for a in range(3):
+                v[a] = vu[a]
+                u[a] = vu[3 + a]
         e = np.sqrt(u[0] * u[0] + u[1] * u[1]) * radius
         if e > best or not np.isfinite(e):
             best = e
