@@ -458,7 +458,7 @@ def run(problem: Problem, *, warm: tuple[NDArray[np.float64], NDArray[np.bool_],
 
 
 # --- error control -------------------------------------------------------------------------
-@dataclass(slots=True)
+@dataclass(frozen=True, slots=True)
 class WarmState:
     """What one solve leaves for the next (``Shape.state`` of the iterative models).
 
@@ -616,12 +616,13 @@ def _solve_levels(
         if not converged:
             out.ok = False
             out.reason = reason
-        state = WarmState(levels=levels, fine=fine, loads=np.array(loads, dtype=np.float64))
+        here = np.array(loads, dtype=np.float64)
+        hist: tuple = ()
         if converged:
-            hist = ((state.loads, levels[fine][0]),)
+            hist = ((here, levels[fine][0]),)
             if warm is not None and warm.fine == fine:
                 hist += warm.history[:2] if warm.history else ((warm.loads, warm.levels[fine][0]),)
-            state.history = hist
+        state = WarmState(levels=levels, fine=fine, loads=here, history=hist)
         return Controlled(out, estimate, len(levels), "" if converged else reason, total["eval"], total["it"],
                           total["cont"], warm is not None, total["jac"], per_level), (state if levels else None)
 

@@ -428,12 +428,11 @@ class CosseratModel(BatchSolves, Sensitivities, Model):
         gc = out.xc[0].copy()
         gf = out.xf[0].copy()
         loads = self._load_vector(actuation, control)
-        state = S.WarmState(levels={0: (gc, no_taut, J2[0].copy()), 1: (gf, no_taut, J2[1].copy())}, fine=1,
-                            loads=loads)
         hist = ((loads, gf),)
         if warm is not None and warm.fine == 1 and warm.history:
             hist += warm.history[:2]
-        state.history = hist
+        state = S.WarmState(levels={0: (gc, no_taut, J2[0].copy()), 1: (gf, no_taut, J2[1].copy())}, fine=1,
+                            loads=loads, history=hist)
         return dict(samples=samples, lengths=out.lengths[0][lay.position], tau=tau, state=state,
                     iterations=int(out.iterations[0]), evaluations=int(out.evaluations[0] % 1000000),
                     jacobians=int(out.evaluations[0] // 1000000), estimate=float(out.estimate[0]),
