@@ -46,7 +46,7 @@ which needs p_i'' and so a linear solve for (u', v'). Here the same physics is w
 ``m = m_b + sum (R r_i) x tau_i t_i`` with ``t_i = p_i'/|p_i'|``: the tendon-backbone contact
 forces are internal to that cut, so n and m obey the load-free equations above (with only
 external f, l), and they are continuous where a tendon terminates (the termination point load
-of Rucker & Webster is the jump of n_b, m_b, recovered by :func:`backbone_wrench`). The
+of Rucker & Webster is the jump of n_b, m_b, recovered by :func:`._rod_strains.backbone_wrench`). The
 constitutive law becomes the 6x6 nonlinear system (body frame, w_i = v + u x r_i)::
 
     Kse (v - e3) + sum tau_i w_i/|w_i|              = R^T n
@@ -72,8 +72,8 @@ API
 - :func:`rod_integrate_sens` (y0, Y0, length, steps, kse, kbt, f, l, offsets, tensions,
   dtensions, samples, wire_lengths, dwire_lengths) -> (y_end, Y_end)
 - :func:`rigid_transfer` (y0, Y0, length, f) -> (y_end, Y_end): a rigid straight piece (a disk).
-- :func:`backbone_wrench` (y, kse, kbt, offsets, tensions) -> (n_b, m_b, v, u);
-  :func:`backbone_strains` for many states. Plain numpy, not numba (reporting helpers, called
+- :func:`._rod_strains.backbone_wrench` (y, kse, kbt, offsets, tensions) -> (n_b, m_b, v, u);
+  :func:`._rod_strains.backbone_strains` for many states. Plain numpy, not numba (reporting helpers, called
   from Python; no compile cost).
 - :func:`initial_state` (p, R) -> y with zero wrench.
 - :func:`integrate_spans` (y, Y, span_len, span_steps, span_rigid, span_nw, span_row,
@@ -105,8 +105,6 @@ from numba import njit
 
 __all__ = [
     "STATE_SIZE",
-    "backbone_strains",
-    "backbone_wrench",
     "initial_state",
     "integrate_spans",
     "rigid_transfer",
@@ -138,7 +136,7 @@ def tendon_constitutive_newton(nb, mb, na, tensions, offsets, kse, kbt, vu, A, g
     ``vu = (v, u)`` (6, in: the first guess, out: the solution) at which the backbone's own
     wrench plus the first ``na`` tendons' pull balances the cut's total wrench ``(nb, mb)``
     (body frame). The one implementation (the hot loop of :func:`integrate_spans`,
-    :func:`backbone_strains`, the cosserat strain maximum).
+    :func:`._rod_strains.backbone_strains`, the cosserat strain maximum).
 
     ``A`` (6, 6) holds on return the Cholesky factor of the last Jacobian (lower triangle, the
     diagonal as reciprocals: the hot loop's chord predictor reuses it); ``g`` (6,) is scratch.
@@ -648,83 +646,3 @@ def rigid_transfer(y0, Y0, length, f):
         Y[16, j] -= (d2 * i0 - d0 * i2) + (t2 * e0 - t0 * e2)
         Y[17, j] -= (d0 * i1 - d1 * i0) + (t0 * e1 - t1 * e0)
     return y, Y
-
-
-@njit(cache=True, error_model="numpy")
-def _strain_rows(nb, mb, tau, counts, offsets, kse, kbt, v, u):
-    """:func:`tendon_constitutive_newton` for every row of :func:`backbone_strains` (v, u: first
-    guesses in, solutions out; a row without tension keeps its first guess, which is exact)."""
-    A = np.empty((6, 6))
-    g = np.empty(6)
-    vu = np.empty(6)
-    for q in range(nb.shape[0]):
-        loaded = False
-        for i in range(counts[q]):
-            if tau[q, i] != 0.0:
-                loaded = True
-        if not loaded:
-            continue
-        for a in range(3):
-            vu[a] = v[q, a]
-            vu[3 + a] = u[q, a]
-        tendon_constitutive_newton(nb[q], mb[q], counts[q], tau[q], offsets, kse, kbt, vu, A, g)
-        for a in range(3):
-            v[q, a] = vu[a]
-            u[q, a] = vu[3 + a]
-    return v, u
-
-
-def backbone_strains(states, tendon_counts, kse, kbt, offsets, tensions):
-    """Backbone strains and own wrench at many states (vectorized numpy, for reporting).
-
-    Solves the tendon constitutive system of the module docstring for every row by the one
-    Newton of the hot loop (:func:`tendon_constitutive_newton`), from every tendon along the
-    tangent. Row q uses the first ``tendon_counts[q]`` tendons.
-
-    Parameters
-    ----------
-    states : ndarray (n, 18)
-    tendon_counts : ndarray of int (n,)
-    kse, kbt : ndarray (3,)
-    offsets : ndarray (n_t, 3)
-    tensions : ndarray (n_t,) or (n, n_t)
-        One tension per tendon, or per row and tendon.
-
-    Returns
-    -------
-    n_b, m_b : ndarray (n, 3)
-        The backbone's own force and moment, base frame: with tendons the state's n, m are the
-        total wrench and the backbone carries ``n - sum tau_i R t_i``,
-        ``m - sum (R r_i) x tau_i R t_i``.
-    v, u : ndarray (n, 3)
-        Body-frame shear/extension strain and curvature/twist.
-    """
-    states = np.atleast_2d(states)
-    n = states.shape[0]
-    R = states[:, 3:12].reshape(n, 3, 3)
-    nb = np.einsum("nji,nj->ni", R, states[:, 12:15])
-    mb = np.einsum("nji,nj->ni", R, states[:, 15:18])
-    nt = offsets.shape[0]
-    active = np.arange(nt)[None, :] < np.asarray(tendon_counts)[:, None]
-    tensions = np.asarray(tensions, dtype=np.float64)
-    # one tension per tendon, or one per row and tendon (wire friction: tension varies along s)
-    tau = np.where(active, tensions if tensions.ndim == 2 else tensions[None, :], 0.0)  # (n, n_t)
-    e3 = np.array([0.0, 0.0, 1.0])
-    # first guess: every tendon along the tangent
-    v = (nb - tau.sum(axis=1)[:, None] * e3) / kse + e3
-    u = (mb - np.einsum("nw,wk->nk", tau, np.cross(offsets, e3))) / kbt
-    if nt and np.any(tau):
-        counts = np.minimum(np.asarray(tendon_counts, dtype=np.int64), nt)
-        v, u = _strain_rows(np.ascontiguousarray(nb), np.ascontiguousarray(mb), np.ascontiguousarray(tau), counts,
-                            np.ascontiguousarray(offsets, dtype=np.float64), np.asarray(kse, dtype=np.float64),
-                            np.asarray(kbt, dtype=np.float64), np.ascontiguousarray(v), np.ascontiguousarray(u))
-    n_b = np.einsum("nij,nj->ni", R, kse * (v - e3))
-    m_b = np.einsum("nij,nj->ni", R, kbt * u)
-    return n_b, m_b, v, u
-
-
-def backbone_wrench(y, kse, kbt, offsets, tensions):
-    """:func:`backbone_strains` for one state ``y`` (18,): returns (n_b, m_b, v, u), each (3,)."""
-    out = backbone_strains(np.asarray(y)[None, :], np.array([offsets.shape[0]]), kse, kbt,
-                           offsets, tensions)
-    return tuple(a[0] for a in out)

@@ -616,8 +616,7 @@ def _solve_levels(
         if not converged:
             out.ok = False
             out.reason = reason
-        here = np.array(loads, dtype=np.float64)
-        hist: tuple = ()
+        here, hist = np.array(loads, dtype=np.float64), ()
         if converged:
             hist = ((here, levels[fine][0]),)
             if warm is not None and warm.fine == fine:

@@ -99,6 +99,7 @@ from ...design.geometry import nearest_rotations
 from .. import _rod_kernels as RK
 from .. import _strategy as S
 from .._assemble import assemble, wire_displacements
+from .._rod_strains import backbone_strains
 from ..base import (
     DISPLACEMENT,
     TENSION,
@@ -525,7 +526,7 @@ class CosseratModel(BatchSolves, Sensitivities, Model):
         kse, kbt = self._kse, self._kbt
 
         def strains(shape: Shape):
-            n_b, m_b, _, curv = RK.backbone_strains(states, plan.sample_tendons, kse, kbt, lay.offsets, tau_sorted)
+            n_b, m_b, _, curv = backbone_strains(states, plan.sample_tendons, kse, kbt, lay.offsets, tau_sorted)
             curv[plan.sample_rigid] = 0.0
             shape._keep("internal_forces", n_b)
             shape._keep("internal_moments", m_b)
