@@ -131,6 +131,22 @@ def initial_state(p, R):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
+def _cholesky_solve(A, g):
+    """``g <- (L L^T)^-1 g`` in place, ``L`` the lower triangle of ``A`` with its diagonal
+    stored as reciprocals (as :func:`tendon_constitutive_newton` leaves it)."""
+    for r in range(6):
+        s2 = g[r]
+        for j2 in range(r):
+            s2 -= A[r, j2] * g[j2]
+        g[r] = s2 * A[r, r]
+    for r in range(5, -1, -1):
+        s2 = g[r]
+        for j2 in range(r + 1, 6):
+            s2 -= A[j2, r] * g[j2]
+        g[r] = s2 * A[r, r]
+
+
+@njit(cache=True, error_model="numpy", inline="always")
 def tendon_constitutive_newton(nb, mb, na, tensions, offsets, kse, kbt, vu, A, g):
     """Newton on the tendon constitutive system of the module docstring: the body-frame strains
     ``vu = (v, u)`` (6, in: the first guess, out: the solution) at which the backbone's own
@@ -231,16 +247,7 @@ def tendon_constitutive_newton(nb, mb, na, tensions, offsets, kse, kbt, vu, A, g
                 for j2 in range(cc):
                     s2 -= A[r, j2] * A[cc, j2]
                 A[r, cc] = s2 * d
-        for r in range(6):
-            s2 = g[r]
-            for j2 in range(r):
-                s2 -= A[r, j2] * g[j2]
-            g[r] = s2 * A[r, r]
-        for r in range(5, -1, -1):
-            s2 = g[r]
-            for j2 in range(r + 1, 6):
-                s2 -= A[j2, r] * g[j2]
-            g[r] = s2 * A[r, r]
+        _cholesky_solve(A, g)
         step_size = 0.0
         for a in range(6):
             vu[a] -= g[a]
@@ -387,16 +394,7 @@ def integrate_spans(
                             for a in range(3):
                                 g[a] = nb[a] - nb_prev[a]
                                 g[3 + a] = mb[a] - mb_prev[a]
-                            for r in range(6):
-                                s2 = g[r]
-                                for j2 in range(r):
-                                    s2 -= A[r, j2] * g[j2]
-                                g[r] = s2 * A[r, r]
-                            for r in range(5, -1, -1):
-                                s2 = g[r]
-                                for j2 in range(r + 1, 6):
-                                    s2 -= A[j2, r] * g[j2]
-                                g[r] = s2 * A[r, r]
+                            _cholesky_solve(A, g)
                             for a in range(6):
                                 vu[a] += g[a]
                         tendon_constitutive_newton(nb, mb, na, tensions, offsets, kse, kbt, vu, A, g)
