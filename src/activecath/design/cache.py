@@ -21,12 +21,12 @@ from __future__ import annotations
 import hashlib
 import os
 import pickle
-import tempfile
 from functools import lru_cache
 from importlib import resources
 from pathlib import Path
 
 from .catheter import Catheter
+from .fileio import write_bytes_atomic
 
 __all__ = ["CACHE_ENV", "cache_dir", "load"]
 
@@ -100,23 +100,12 @@ def _read(path: Path) -> Catheter | None:
 
 
 def _write(path: Path, catheter: Catheter) -> None:
-    """Atomically (a temporary file renamed over the entry); any OSError leaves no file."""
-    tmp = None
+    """Atomically (:func:`.fileio.write_bytes_atomic`); an OSError leaves no file and is not
+    the caller's concern (the design was read; only its copy is missing)."""
     try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".design-", suffix=".tmp")
-        with os.fdopen(fd, "wb") as fh:
-            pickle.dump(catheter, fh, protocol=pickle.HIGHEST_PROTOCOL)
-        os.replace(tmp, path)
-        tmp = None
+        write_bytes_atomic(path, pickle.dumps(catheter, protocol=pickle.HIGHEST_PROTOCOL))
     except OSError:
         pass
-    finally:
-        if tmp is not None:
-            try:
-                os.unlink(tmp)
-            except OSError:
-                pass
 
 
 def load(design: str | os.PathLike[str] | Catheter | None) -> Catheter:
