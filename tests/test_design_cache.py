@@ -4,6 +4,9 @@ invalid design is never stored."""
 
 from __future__ import annotations
 
+import os
+import time
+
 import pytest
 
 from activecath.design import cache as C
@@ -55,3 +58,24 @@ def test_an_invalid_design_is_refused_and_not_stored(cache, tmp_path):
     with pytest.raises(config.DesignError):
         C.load(path)
     assert not list(cache.glob("*.pickle"))
+
+
+def test_the_least_recently_used_entries_go_beyond_the_limit(cache, tmp_path, monkeypatch):
+    monkeypatch.setattr(C, "MAX_ENTRIES", 3)
+    text = config.catheter_to_toml(config.load_design("liu2020"))
+    path = tmp_path / "edited.toml"
+
+    def version(k):  # one edit of the file: a new stored entry
+        path.write_text(text.replace('name = "liu2020"', f'name = "v{k}"'))
+        before = set(cache.glob("*.pickle"))
+        C.load(path)
+        return (set(cache.glob("*.pickle")) - before).pop() if k not in seen else seen[k]
+
+    seen = {}
+    now = time.time()
+    for k in range(3):
+        seen[k] = version(k)
+        os.utime(seen[k], (now - 30 + 10 * k, now - 30 + 10 * k))  # ages 30, 20, 10 s
+    assert version(0) == seen[0]  # read again: renewed, so it is the most recently used
+    newest = version(3)  # a fourth entry: the least recently used one (v1) goes
+    assert set(cache.glob("*.pickle")) == {seen[0], seen[2], newest}

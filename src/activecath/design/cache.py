@@ -14,6 +14,10 @@ directory that also holds the IK's start tables (``$ACTIVECATH_CACHE_DIR``, else
 user cache directory); a file that cannot be read or is not a Catheter is ignored and rewritten,
 and a failure to write leaves the caller's result untouched. Errors of the design itself always
 come from ``load_design`` (nothing invalid is ever stored).
+
+The folder is kept small: a read entry has its time stamp renewed, and each new entry removes
+the least recently used ones beyond :data:`MAX_ENTRIES` (one is kept per edited version of a
+design file, so without this it would grow with every edit).
 """
 
 from __future__ import annotations
@@ -28,7 +32,7 @@ from pathlib import Path
 from .catheter import Catheter
 from .fileio import write_bytes_atomic
 
-__all__ = ["CACHE_ENV", "cache_dir", "load"]
+__all__ = ["CACHE_ENV", "MAX_ENTRIES", "cache_dir", "load"]
 
 #: Environment variable naming the cache directory (default: the platform's user cache
 #: directory for ``activecath``, e.g. ``~/.cache/activecath`` on Linux).
@@ -36,6 +40,8 @@ CACHE_ENV = "ACTIVECATH_CACHE_DIR"
 
 #: Sources that decide the Catheter a design file gives: every module of this package.
 _SOURCES = tuple(sorted(p.name for p in Path(__file__).parent.glob("*.py")))
+#: Stored designs kept; a new one removes the least recently used beyond this (each is a few kB).
+MAX_ENTRIES = 256
 #: Bumped when the stored layout changes in a way the source hash would not show.
 _FORMAT = 1
 
@@ -96,7 +102,13 @@ def _read(path: Path) -> Catheter | None:
             value = pickle.load(fh)  # our own cache directory, written by _write below
     except Exception:  # noqa: BLE001 - missing, cut short or foreign: rebuild it
         return None
-    return value if type(value) is Catheter else None
+    if type(value) is not Catheter:
+        return None
+    try:
+        os.utime(path)  # recently used: kept by _prune
+    except OSError:
+        pass
+    return value
 
 
 def _write(path: Path, catheter: Catheter) -> None:
@@ -104,8 +116,26 @@ def _write(path: Path, catheter: Catheter) -> None:
     the caller's concern (the design was read; only its copy is missing)."""
     try:
         write_bytes_atomic(path, pickle.dumps(catheter, protocol=pickle.HIGHEST_PROTOCOL))
+        _prune(path.parent)
     except OSError:
         pass
+
+
+def _prune(folder: Path, keep: int | None = None) -> None:
+    """Remove the least recently used entries of ``folder`` beyond ``keep`` (:data:`MAX_ENTRIES`).
+    Another process may remove the same file at the same time: a missing file is not an error."""
+    keep = MAX_ENTRIES if keep is None else keep
+    entries = []
+    for entry in folder.glob("*.pickle"):
+        try:
+            entries.append((entry.stat().st_mtime_ns, entry))
+        except OSError:
+            continue
+    if len(entries) <= keep:
+        return
+    entries.sort(reverse=True)
+    for _, entry in entries[keep:]:
+        entry.unlink(missing_ok=True)
 
 
 def load(design: str | os.PathLike[str] | Catheter | None) -> Catheter:
