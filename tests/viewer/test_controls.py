@@ -73,7 +73,8 @@ def test_readout_strain_in_percent_and_the_note():
     text = readout_markdown(shape, note="typed 40 brought to 32")
     percent = float(re.search(r"max strain: ([0-9.]+) %", text).group(1))
     assert percent == pytest.approx(100 * shape.max_strain, abs=1e-4)
-    assert percent == pytest.approx(0.7368, abs=1e-4)  # 5 N: the CLI's test value (test_cli)
+    # closed form: strain = T r_w (d/2) / EI = 5 * 2.5e-3 * 0.3e-3 / (80e9 pi 0.6e-3^4 / 64) (Table I)
+    assert percent == pytest.approx(0.7368, abs=1e-4)
     assert "**note**: typed 40 brought to 32" in text
 
 
