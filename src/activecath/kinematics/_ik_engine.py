@@ -36,7 +36,7 @@ from ._ik_seeds import bend_per_tension, seed_table
 from ._ik_step import bounded_steps
 
 __all__ = ["BATCH_MODELS", "BatchEvaluator", "Evaluation", "Outcome", "Point", "Settings", "Task",
-           "TipEvaluator", "checked_solve", "cold_starts", "solve_target"]
+           "PathPredictor", "TipEvaluator", "checked_solve", "cold_starts", "solve_target"]
 
 #: Weight of the least-tension term (tensions in natural units, tip error in catheter lengths).
 LEAST_TENSION_WEIGHT = 1e-6
@@ -191,13 +191,35 @@ def checked_solve(model: Model, actuation: Actuation, guess: Any) -> tuple[Shape
 
 class TipEvaluator:
     """One :meth:`Model.solve_tip` per row (Jacobian wanted) or one :meth:`Model.solve` (a
-    check: the gated Shape), each warm-started from the row's previous state."""
+    check: the gated Shape), each warm-started from the row's previous state.
+
+    A Jacobian wanted at tensions this evaluator has just checked (the check of a full step
+    that then needs its own Jacobian; the previous target's result, where a path continues)
+    is :meth:`Model.jacobian` at that check's Shape: the same solution, differentiated without
+    solving it again, and the row keeps the check (the result needs no second forward solve).
+    """
 
     batched = False
+    #: Checked solves remembered for :meth:`_checked_at` (the last few suffice: a target asks
+    #: for the Jacobian of the check it has just made, a path for its previous target's).
+    REMEMBERED = 4
 
     def __init__(self, model: Model) -> None:
         self.model = model
         self.count = 0
+        self._checks: list[tuple[NDArray[np.float64], Shape]] = []
+
+    def _remember(self, tensions: NDArray[np.float64], shape: Shape) -> None:
+        self._checks.append((tensions.copy(), shape))
+        del self._checks[:-self.REMEMBERED]
+
+    def _checked_at(self, tensions: NDArray[np.float64]) -> Shape | None:
+        """A converged, plausible Shape this evaluator solved at these tensions (to a few
+        rounding errors: ``tau / T0 * T0`` need not give ``tau`` back bit for bit)."""
+        for tau, shape in reversed(self._checks):
+            if np.all(np.abs(tau - tensions) <= 4e-16 * np.abs(tau)):
+                return shape
+        return None
 
     def evaluate(self, tensions, states, jacobian: bool) -> Evaluation:
         k, n = tensions.shape
@@ -216,7 +238,22 @@ class TipEvaluator:
                     new_states[b] = shape
                     ok[b] = not reason
                     P[b], Z[b] = shape.tip_position, shape.tip_rotation[:, 2]
+                    if not reason:
+                        self._remember(tensions[b], shape)
                 reasons[b] = reason
+                continue
+            checked = self._checked_at(tensions[b])
+            if checked is not None:
+                try:
+                    J = self.model.jacobian(checked.actuation, "tensions", shape=checked)
+                except ConvergenceError as exc:
+                    reasons[b] = " ".join(str(exc).split())
+                    continue
+                new_states[b], checks[b] = checked, (checked, "")
+                ok[b] = bool(np.all(np.isfinite(J)))
+                P[b], Z[b] = checked.tip_position, checked.tip_rotation[:, 2]
+                JP[b] = J[:3]
+                JZ[b] = -_skew(Z[b]) @ J[3:]
                 continue
             try:
                 tip = self.model.solve_tip(actuation, initial_guess=states[b])
@@ -320,6 +357,51 @@ class Outcome:
     status: int
     iterations: int
     reason: str = ""
+    #: the first full step's (d, miss): its tension step and how far the checked tip landed
+    #: from the linearization's prediction (scaled residual), for :class:`PathPredictor`
+    first_miss: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None
+
+
+class PathPredictor:
+    """The second-order term of a path step, taken from the previous target of the path.
+
+    Each target of :func:`activecath.kinematics.ik.track` starts at the previous result, and its first
+    full step crosses one path step; where the linearization misses it is by the step's
+    second-order term ``1/2 H[d, d]`` (a 0.5 mm step of two_section misses by a few um, more
+    than the tolerance, and costs a second Jacobian and check). Along a smooth path that term
+    changes little from one target to the next, so the miss seen at the previous target,
+    scaled by ``(|d| / |d_prev|)^2``, is added to the residual the first full step aims at
+    (:func:`reach`): a secant-like predictor that leaves the linearization (the Jacobian at the
+    start, exact) and the least-tension rule of the step alone. It is used only where the new
+    step points within :data:`PREDICTOR_COSINE` of the previous one; the step is then checked
+    like any other (a forward solve, landed within a tenth of the tolerance as predicted),
+    and where it misses the iteration goes on as without it.
+    """
+
+    __slots__ = ("step", "miss")
+
+    def __init__(self) -> None:
+        self.step: NDArray[np.float64] | None = None
+        self.miss: NDArray[np.float64] | None = None
+
+    def bias(self, d: NDArray[np.float64]) -> NDArray[np.float64] | None:
+        """The predicted miss of full step ``d`` (scaled residual), or None."""
+        if self.step is None or self.miss is None:
+            return None
+        a, b = float(d @ d), float(self.step @ self.step)
+        if a <= 0.0 or b <= 0.0 or float(d @ self.step) < PREDICTOR_COSINE * math.sqrt(a * b):
+            return None
+        return self.miss * (a / b)
+
+    def learn(self, out: Outcome) -> None:
+        if out.first_miss is None:
+            self.step = self.miss = None
+        else:
+            self.step, self.miss = out.first_miss
+
+
+#: The path predictor is used where the new full step is this close in direction to the last.
+PREDICTOR_COSINE = 0.98
 
 
 def evaluate_point(task: Task, evaluator, row: int, x, state, jacobian: bool = True) -> Point:
@@ -337,10 +419,12 @@ def _scale(A: NDArray[np.float64]) -> float:
     return math.sqrt(max(float(np.einsum("mn,mn->", A, A)) / A.shape[1], 1e-30))
 
 
-def _step(task: Task, p: Point, lam: float, mu: float, active: NDArray[np.int8]) -> NDArray[np.float64]:
-    """The bounded step from p at damping ``lam`` and least-tension weight ``mu``: new tensions."""
+def _step(task: Task, p: Point, lam: float, mu: float, active: NDArray[np.int8],
+          r: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
+    """The bounded step from p at damping ``lam`` and least-tension weight ``mu`` (towards
+    residual ``r``, default p's): new tensions."""
     y = np.empty((1, task.n))
-    bounded_steps(p.A[None], p.r[None], p.x[None], task.upper, np.array([lam]), mu, active[None], y,
+    bounded_steps(p.A[None], (p.r if r is None else r)[None], p.x[None], task.upper, np.array([lam]), mu, active[None], y,
                   np.zeros(1, dtype=np.int64))
     return y[0]
 
@@ -382,50 +466,67 @@ def _least_tension_here(p: Point, full: NDArray[np.float64], open_size: float | 
     return float(np.linalg.norm(full)) >= math.sqrt(p.norm2) - TENSION_STEP_TOLERANCE
 
 
-def _lands(task: Task, p: Point, y: NDArray[np.float64]) -> bool:
-    """The linearization puts the tip from p within a tenth of the tolerances at y."""
+def _lands(task: Task, p: Point, y: NDArray[np.float64], r: NDArray[np.float64] | None = None) -> bool:
+    """The linearization puts the tip from p within a tenth of the tolerances at y (the
+    residual ``r`` given: that residual's prediction)."""
     s = task.settings
-    predicted = p.r - p.A @ (y - p.x)
+    predicted = (p.r if r is None else r) - p.A @ (y - p.x)
     if np.linalg.norm(predicted[:3]) * task.length > 0.1 * s.tolerance:
         return False
     return task.directions is None or bool(
         np.linalg.norm(predicted[3:]) <= 0.1 * s.direction_tolerance * s.direction_weight)
 
 
-def reach(task: Task, evaluator, row: int, p: Point, *, max_iterations: int) -> Outcome:
+def reach(task: Task, evaluator, row: int, p: Point, *, max_iterations: int,
+          predictor: PathPredictor | None = None) -> Outcome:
     """Phase 1 (module docstring): Levenberg-Marquardt to the target, ending with a full
     least-tension step where it lands. Status SUCCESS (least tension to first order), POLISH
-    (within the tolerance; least tension still to be found), or why it stopped short."""
+    (within the tolerance; least tension still to be found), or why it stopped short.
+
+    ``predictor`` (along a path): the first full step aims at the residual plus the
+    predicted second-order miss (:class:`PathPredictor`); the outcome reports that step's miss."""
     n = task.n
     active = np.zeros(n, dtype=np.int8)
     radius = 1.0 + 0.5 * float(np.max(p.x, initial=0.0))
     floor = REACH_DAMPING * _scale(p.A)
     iterations = 0
+    first_miss = None
     while iterations < max_iterations:
         full = _step(task, p, 0.0, LEAST_TENSION_WEIGHT, active)
         full_size = float(np.max(np.abs(full - p.x), initial=0.0))
         if _met(task, p):
             if _least_tension_here(p, full):
-                return Outcome(p, SUCCESS, iterations)
+                return Outcome(p, SUCCESS, iterations, first_miss=first_miss)
             if full_size > CHECK_STEP:
-                return Outcome(p, POLISH, iterations)
-        if full_size <= CHECK_STEP and _lands(task, p, full):
+                return Outcome(p, POLISH, iterations, first_miss=first_miss)
+        aim = None
+        if iterations == 0 and predictor is not None and full_size <= CHECK_STEP:
+            bias = predictor.bias(full - p.x)
+            if bias is not None:
+                aim = p.r + bias
+                full = _step(task, p, 0.0, LEAST_TENSION_WEIGHT, active, aim)
+                full_size = float(np.max(np.abs(full - p.x), initial=0.0))
+        if full_size <= CHECK_STEP and _lands(task, p, full, aim):
             # the last step: a plain forward solve checks it (no Jacobian) where the evaluator can
+            first = iterations == 0
             iterations += 1
             q = evaluate_point(task, evaluator, row, full, p.state, jacobian=evaluator.batched)
+            if first and q.ok:
+                d = q.x - p.x
+                first_miss = (d, q.r - (p.r - p.A @ d))
             if _met(task, q):
                 if _landed_as_predicted(task, q):
-                    return Outcome(q, SUCCESS, iterations)
+                    return Outcome(q, SUCCESS, iterations, first_miss=first_miss)
                 # within the tolerance, but the linearization was off by more than it promised:
                 # the tension along directions the task sees only weakly may be off too (item 4
                 # of issue 22), so look again from q, with its Jacobian
                 q = q if q.has_jacobian else evaluate_point(task, evaluator, row, q.x, q.state)
                 if not q.ok:
-                    return Outcome(p, SUCCESS, iterations)
+                    return Outcome(p, SUCCESS, iterations, first_miss=first_miss)
                 p = q
                 continue
             if _met(task, p):
-                return Outcome(p, POLISH, iterations)
+                return Outcome(p, POLISH, iterations, first_miss=first_miss)
             if q.ok and q.pe < p.pe:  # closer, if not there: go on from it, with its Jacobian
                 q = q if q.has_jacobian else evaluate_point(task, evaluator, row, q.x, q.state)
                 if q.ok:
@@ -436,7 +537,7 @@ def reach(task: Task, evaluator, row: int, p: Point, *, max_iterations: int) -> 
         size = float(np.max(np.abs(y - p.x), initial=0.0))
         predicted = p.r - p.A @ (y - p.x)
         if size <= 1e-12 or float(predicted @ predicted) >= (1.0 - 1e-6) * float(p.r @ p.r):
-            return Outcome(p, STATIONARY, iterations)  # the bounded Gauss-Newton step gains nothing
+            return Outcome(p, STATIONARY, iterations, first_miss=first_miss)  # the bounded Gauss-Newton step gains nothing
         iterations += 1
         q = evaluate_point(task, evaluator, row, y, p.state)
         phi = float(p.r @ p.r)
@@ -451,8 +552,8 @@ def reach(task: Task, evaluator, row: int, p: Point, *, max_iterations: int) -> 
             if radius <= 1e-3 * TENSION_STEP_TOLERANCE:
                 why = "no step reduces the tip error any further" if q.ok else \
                     "the forward solves around this point fail: " + q.ev.reasons[0]
-                return Outcome(p, STALLED, iterations, why)
-    return Outcome(p, POLISH if _met(task, p) else LIMIT, iterations)
+                return Outcome(p, STALLED, iterations, why, first_miss)
+    return Outcome(p, POLISH if _met(task, p) else LIMIT, iterations, first_miss=first_miss)
 
 
 def _reach_step(task: Task, p: Point, radius: float, floor: float, active) -> NDArray[np.float64]:
@@ -583,13 +684,16 @@ def _tangent_basis(d: NDArray[np.float64]) -> NDArray[np.float64]:
     return np.stack([u, np.cross(d, u)])
 
 
-def solve_target(task: Task, evaluator, row: int, x0, state) -> Outcome:
-    """Both phases for target ``row`` from tensions ``x0`` (natural units)."""
+def solve_target(task: Task, evaluator, row: int, x0, state, predictor: PathPredictor | None = None) -> Outcome:
+    """Both phases for target ``row`` from tensions ``x0`` (natural units); ``predictor``
+    along a path (:class:`PathPredictor`, given the new first step's miss)."""
     p = evaluate_point(task, evaluator, row, x0, state)
     if not p.ok:
         return Outcome(p, FAILED, 0, "the forward solve at the starting tensions failed: " + p.ev.reasons[0])
     s = task.settings
-    out = reach(task, evaluator, row, p, max_iterations=s.max_iterations)
+    out = reach(task, evaluator, row, p, max_iterations=s.max_iterations, predictor=predictor)
+    if predictor is not None:
+        predictor.learn(out)
     if out.status != POLISH:
         return out
     polished = polish(task, evaluator, row, out.point, max_iterations=s.max_iterations)

@@ -348,10 +348,12 @@ def _evaluator(task: E.Task, method: str):
     return E.TipEvaluator(task.model)
 
 
-def _solve_row(task: E.Task, evaluator, row: int, x0, state, restarts: int, start: float) -> IKResult:
+def _solve_row(task: E.Task, evaluator, row: int, x0, state, restarts: int, start: float,
+               predictor: E.PathPredictor | None = None) -> IKResult:
     """One target: from ``x0`` (a warm start) if given; else, or where that falls short, from
     the cold starts (:func:`._ik_engine.cold_starts`) in turn until one succeeds; the best
-    result is kept."""
+    result is kept. ``predictor``: the path's (:class:`._ik_engine.PathPredictor`), for the
+    warm start."""
     plan: list[tuple[Any, Any]] = [] if x0 is None else [(x0, state)]
     best: IKResult | None = None
     iterations = searches = 0
@@ -367,7 +369,7 @@ def _solve_row(task: E.Task, evaluator, row: int, x0, state, restarts: int, star
                 break
             x_start, st = cold[k], None
         searches += 1
-        out = E.solve_target(task, evaluator, row, x_start, st)
+        out = E.solve_target(task, evaluator, row, x_start, st, predictor if searches == 1 and plan else None)
         iterations += out.iterations
         result = _result(task, evaluator, out, row, searches, iterations, start)
         if best is None or result.success or result.position_error < best.position_error:
@@ -506,10 +508,11 @@ def track(
     if evaluator.batched and len(task.targets) >= 2 * CHUNK:
         return _track_chunks(task, evaluator, restarts, previous_x)
     results: list[IKResult] = []
+    predictor = E.PathPredictor()
     for row in range(len(task.targets)):
         start = time.perf_counter()
         evaluator.count = 0
-        result = _solve_row(task, evaluator, row, previous_x, previous_state, restarts, start)
+        result = _solve_row(task, evaluator, row, previous_x, previous_state, restarts, start, predictor)
         results.append(result)
         if np.all(np.isfinite(result.position)):  # the closest point found starts the next target
             previous_x, previous_state = result.tensions / task.tension_scale, result._state
