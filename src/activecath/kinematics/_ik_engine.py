@@ -207,18 +207,20 @@ class TipEvaluator:
     def __init__(self, model: Model) -> None:
         self.model = model
         self.count = 0
-        self._checks: list[tuple[NDArray[np.float64], Shape]] = []
+        self._checks: list[list[Any]] = []  # [tensions, Shape, its Jacobian or None]
 
     def _remember(self, tensions: NDArray[np.float64], shape: Shape) -> None:
-        self._checks.append((tensions.copy(), shape))
+        self._checks.append([tensions.copy(), shape, None])
         del self._checks[:-self.REMEMBERED]
 
-    def _checked_at(self, tensions: NDArray[np.float64]) -> Shape | None:
-        """A converged, plausible Shape this evaluator solved at these tensions (to a few
-        rounding errors: ``tau / T0 * T0`` need not give ``tau`` back bit for bit)."""
-        for tau, shape in reversed(self._checks):
+    def _checked_at(self, tensions: NDArray[np.float64]) -> list[Any] | None:
+        """[tensions, Shape, Jacobian or None] of a converged, plausible solve this evaluator
+        made at these tensions (to a few rounding errors: ``tau / T0 * T0`` need not give
+        ``tau`` back bit for bit)."""
+        for entry in reversed(self._checks):
+            tau = entry[0]
             if np.all(np.abs(tau - tensions) <= 4e-16 * np.abs(tau)):
-                return shape
+                return entry
         return None
 
     def evaluate(self, tensions, states, jacobian: bool) -> Evaluation:
@@ -242,13 +244,16 @@ class TipEvaluator:
                         self._remember(tensions[b], shape)
                 reasons[b] = reason
                 continue
-            checked = self._checked_at(tensions[b])
-            if checked is not None:
-                try:
-                    J = self.model.jacobian(checked.actuation, "tensions", shape=checked)
-                except ConvergenceError as exc:
-                    reasons[b] = " ".join(str(exc).split())
-                    continue
+            entry = self._checked_at(tensions[b])
+            if entry is not None:
+                checked, J = entry[1], entry[2]
+                if J is None:
+                    try:
+                        J = self.model.jacobian(checked.actuation, "tensions", shape=checked)
+                    except ConvergenceError as exc:
+                        reasons[b] = " ".join(str(exc).split())
+                        continue
+                    entry[2] = J  # asked again where a path's next target starts from this point
                 new_states[b], checks[b] = checked, (checked, "")
                 ok[b] = bool(np.all(np.isfinite(J)))
                 P[b], Z[b] = checked.tip_position, checked.tip_rotation[:, 2]
