@@ -231,10 +231,9 @@ class TipEvaluator:
         ok = np.zeros(k, dtype=bool)
         reasons, new_states, checks = [""] * k, list(states), [None] * k
         for b in range(k):
-            actuation = Actuation(tensions=tensions[b])
             self.count += 1
             if not jacobian:
-                shape, reason = checked_solve(self.model, actuation, states[b])
+                shape, reason = checked_solve(self.model, Actuation(tensions=tensions[b]), states[b])
                 checks[b] = (shape, reason)
                 if shape is not None:
                     new_states[b] = shape
@@ -261,7 +260,7 @@ class TipEvaluator:
                 JZ[b] = -_skew(Z[b]) @ J[3:]
                 continue
             try:
-                tip = self.model.solve_tip(actuation, initial_guess=states[b])
+                tip = self.model.solve_tip(Actuation(tensions=tensions[b]), initial_guess=states[b])
             except ConvergenceError as exc:  # e.g. a difference step the plausibility gate refuses
                 reasons[b] = " ".join(str(exc).split())
                 continue
@@ -412,8 +411,32 @@ PREDICTOR_COSINE = 0.98
 def evaluate_point(task: Task, evaluator, row: int, x, state, jacobian: bool = True) -> Point:
     x = np.clip(np.asarray(x, dtype=float), 0.0, task.upper)
     ev = evaluator.evaluate(x[None] * task.tension_scale, [state], jacobian)
+    if task.directions is None:
+        point = _position_point(task, row, x, ev)
+        if point is not None:
+            return point
     r, A, pe, de = task.rows(ev, np.array([row]))
     return Point(x, ev, r[0], A[0], float(pe[0]), float(de[0]))
+
+
+def _position_point(task: Task, row: int, x, ev: Evaluation) -> Point | None:
+    """:meth:`Task.rows` of one evaluated, finite row of a position-only task, without its
+    batch machinery (most of a path step's own time); None where the general rule is needed."""
+    if not ev.ok[0]:
+        return None
+    L = task.length
+    diff = task.targets[row] - ev.positions[0]
+    d0, d1, d2 = float(diff[0]), float(diff[1]), float(diff[2])
+    pe = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+    if not math.isfinite(pe):
+        return None
+    if ev.position_jacobians is None:
+        A = np.zeros((3, task.n))
+    else:
+        A = ev.position_jacobians[0] * (task.tension_scale / L)
+        if not np.isfinite(A).all():
+            return None
+    return Point(x, ev, diff / L, A, pe, 0.0)
 
 
 def _met(task: Task, p: Point) -> bool:
@@ -438,11 +461,14 @@ def _open_part(A: NDArray[np.float64], d: NDArray[np.float64]) -> float:
     """Largest entry of the part of step ``d`` that the task does not see, ``d - A^+ A d``:
     directions whose singular value is below 100 mu count as unseen, as the step's
     least-tension term treats them (and as differenced Jacobians leave exact null spaces)."""
-    top = float(np.linalg.norm(A, 2))
+    # one SVD: the projection of d on the kept right singular vectors is what least squares
+    # with that cut-off (singular values at most rcond * the largest count as zero) gives
+    _, sv, vt = np.linalg.svd(A, full_matrices=False)
+    top = float(sv[0]) if sv.size else 0.0
     if top == 0.0:
         return float(np.max(np.abs(d), initial=0.0))
-    seen = np.linalg.lstsq(A, A @ d, rcond=min(100.0 * LEAST_TENSION_WEIGHT / top, 0.5))[0]
-    return float(np.max(np.abs(d - seen), initial=0.0))
+    v = vt[sv > min(100.0 * LEAST_TENSION_WEIGHT / top, 0.5) * top]
+    return float(np.max(np.abs(d - v.T @ (v @ d)), initial=0.0))
 
 
 def _landed_as_predicted(task: Task, q: Point) -> bool:
