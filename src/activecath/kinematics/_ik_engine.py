@@ -115,7 +115,8 @@ class Task:
             if A is not None:
                 A.append(w * T0 * ev.direction_jacobians)
         residual = np.nan_to_num(np.concatenate(r, axis=1))
-        jac = np.nan_to_num(np.concatenate(A, axis=1)) if A is not None else np.zeros((k, residual.shape[1], self.n))
+        jac = np.ascontiguousarray(np.nan_to_num(np.concatenate(A, axis=1))) if A is not None else \
+            np.zeros((k, residual.shape[1], self.n))  # C order: one compiled step kernel (see _ik_step)
         bad = ~ev.ok
         pos_error = np.where(bad | ~np.isfinite(pos_error), np.inf, pos_error)
         dir_error = np.where(bad | ~np.isfinite(dir_error), np.inf, dir_error)

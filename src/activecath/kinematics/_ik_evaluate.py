@@ -177,8 +177,10 @@ class BatchEvaluator:
         frames = batch_tips(self.model, result).reshape(k, n + 1, 3, 4)
         positions, tangents = frames[..., 3], frames[..., 2]
         p0, z0 = positions[:, 0], tangents[:, 0]
-        JP = np.swapaxes((positions[:, 1:] - p0[:, None]) / h[:, :, None], 1, 2)
-        JZ = np.swapaxes((tangents[:, 1:] - z0[:, None]) / h[:, :, None], 1, 2)
+        # C order, as every Jacobian the iteration sees: the step kernel is compiled (and loaded
+        # from numba's cache) once, not once per array layout
+        JP = np.ascontiguousarray(np.swapaxes((positions[:, 1:] - p0[:, None]) / h[:, :, None], 1, 2))
+        JZ = np.ascontiguousarray(np.swapaxes((tangents[:, 1:] - z0[:, None]) / h[:, :, None], 1, 2))
         converged = np.asarray(result.converged, dtype=bool).reshape(k, n + 1)
         ok = converged.all(axis=1) & np.all(np.isfinite(JP), axis=(1, 2))
         why = getattr(result, "reasons", None)
