@@ -70,7 +70,9 @@ def run() -> list[dict]:
         path = smooth_path(model, count)
         count = len(path)
         spacing = float(np.median(np.linalg.norm(np.diff(path, axis=0), axis=1)))
-        ik.track(model, path[: min(5, count)])  # compile and warm the caches
+        # compile and warm the caches of the path that is timed (a batch model's track of
+        # 2 * CHUNK targets or more runs in chunks, see ik.track)
+        ik.track(model, path[: min(2 * ik.CHUNK if model.name in ik.BATCH_MODELS else 5, count)])
         start = time.perf_counter()
         results = ik.track(model, path)
         elapsed = time.perf_counter() - start
