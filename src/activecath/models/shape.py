@@ -253,6 +253,15 @@ class Shape:
     def replace(self, **changes: Any) -> Shape:
         """A copy with ``changes``; derived fields already computed carry over unless the
         backbone changes."""
+        if changes.keys() <= _PLAIN_CHANGES:
+            # what every solve does (its actuation, its info, twice): copy the fields, keep the
+            # derived values, skip the checks of __init__ (nothing they check changes)
+            new = object.__new__(Shape)
+            setter = object.__setattr__
+            for name in _FIELD_NAMES:
+                setter(new, name, changes[name] if name in changes else getattr(self, name))
+            setter(new, "_lazy", dict(self._lazy))
+            return new
         values = {f.name: getattr(self, f.name) for f in fields(self) if f.name != "_lazy"}
         core = {"s", "positions", "rotations", "catheter"}
         lazy = {} if core & set(changes) else dict(self._lazy)  # a new backbone: the rules again
@@ -295,6 +304,12 @@ class Shape:
             "disks_mm": (self.disk_positions / MM).tolist(),
             "wire_paths_mm": [(p / MM).tolist() for p in self.wire_paths],
         }
+
+
+#: The fields of a Shape but its cache of derived values, in order.
+_FIELD_NAMES = tuple(f.name for f in fields(Shape) if f.name != "_lazy")
+#: Changes :meth:`Shape.replace` makes without rebuilding (they touch no rule and no check).
+_PLAIN_CHANGES = frozenset({"info", "actuation"})
 
 
 def _shape_from_state(values: dict, lazy: dict) -> Shape:
