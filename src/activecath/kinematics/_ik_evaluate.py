@@ -96,9 +96,11 @@ class TipEvaluator:
         """[tensions, Shape, Jacobian or None] of a converged, plausible solve this evaluator
         made at these tensions (to a few rounding errors: ``tau / T0 * T0`` need not give
         ``tau`` back bit for bit)."""
+        first = float(tensions[0])
         for entry in reversed(self._checks):
             tau = entry[0]
-            if np.all(np.abs(tau - tensions) <= 4e-16 * np.abs(tau)):
+            t0 = float(tau[0])
+            if abs(t0 - first) <= 4e-16 * abs(t0) and np.all(np.abs(tau - tensions) <= 4e-16 * np.abs(tau)):
                 return entry
         return None
 
