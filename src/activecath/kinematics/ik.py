@@ -493,6 +493,12 @@ def track(
     A target whose warm start ends short of it is solved again from the cold starts, and the
     better result kept (so one unreachable target does not derail the rest of the path).
 
+    Each target starts from the previous result's own forward solve and Jacobian (no solve is
+    repeated), and its first step aims past the second-order miss the previous target's first
+    step showed (:class:`._ik_engine.PathPredictor`): along a smooth path it then lands within
+    the tolerance at once. That step is checked like any other; the least-tension rule and
+    the tolerances are those of :func:`solve`.
+
     For the models of :data:`BATCH_MODELS` a path of at least ``2 * CHUNK`` targets is cut into
     chunks of consecutive targets (:data:`CHUNK` or more, at most :data:`MAX_CHUNKS` chunks)
     that are solved side by side, round by round
