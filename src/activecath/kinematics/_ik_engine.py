@@ -19,7 +19,8 @@ One target (:func:`solve_target`)
    where the solution set curves.
 
 The one-step linear algebra is :func:`activecath.kinematics._ik_step.bounded_steps`; the batched reach for
-many targets side by side is :mod:`activecath.kinematics._ik_batch`.
+many targets side by side is :mod:`activecath.kinematics._ik_batch`; the forward evaluations
+(evaluators of the model's tip and Jacobian) are :mod:`activecath.kinematics._ik_evaluate`.
 """
 
 from __future__ import annotations
@@ -31,12 +32,14 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ..models.base import Actuation, ConvergenceError, Model, Shape
+from ..models.base import Model
+from ._ik_evaluate import BATCH_DIFFERENCE_STEP, BatchEvaluator, Evaluation, TipEvaluator, batch_tips, checked_solve
 from ._ik_seeds import bend_per_tension, seed_table
 from ._ik_step import bounded_steps
 
-__all__ = ["BATCH_MODELS", "BatchEvaluator", "Evaluation", "Outcome", "Point", "Settings", "Task",
-           "TipEvaluator", "checked_solve", "cold_starts", "solve_target"]
+__all__ = ["BATCH_DIFFERENCE_STEP", "BATCH_MODELS", "BatchEvaluator", "Evaluation", "Outcome", "PathPredictor",
+           "Point", "Settings", "Task", "TipEvaluator", "batch_tips", "bend_per_tension", "checked_solve",
+           "cold_starts", "solve_target"]
 
 #: Weight of the least-tension term (tensions in natural units, tip error in catheter lengths).
 LEAST_TENSION_WEIGHT = 1e-6
@@ -54,8 +57,6 @@ CHECK_STEP = 0.05
 POLISH_ERROR = 1e-2
 #: Least-tension steps of the bounded step before SLSQP takes over.
 POLISH_STEPS = 8
-#: Forward-difference step of the batch Jacobian, natural tension units.
-BATCH_DIFFERENCE_STEP = 1e-7
 #: Models whose :meth:`~Model.solve_batch` is closed form and vectorized, so that a batch of
 #: forward differences costs less than one Python-level solve.
 BATCH_MODELS = frozenset({"constant_curvature"})
@@ -114,7 +115,8 @@ class Task:
             if A is not None:
                 A.append(w * T0 * ev.direction_jacobians)
         residual = np.nan_to_num(np.concatenate(r, axis=1))
-        jac = np.nan_to_num(np.concatenate(A, axis=1)) if A is not None else np.zeros((k, residual.shape[1], self.n))
+        jac = np.ascontiguousarray(np.nan_to_num(np.concatenate(A, axis=1))) if A is not None else \
+            np.zeros((k, residual.shape[1], self.n))  # C order: one compiled step kernel (see _ik_step)
         bad = ~ev.ok
         pos_error = np.where(bad | ~np.isfinite(pos_error), np.inf, pos_error)
         dir_error = np.where(bad | ~np.isfinite(dir_error), np.inf, dir_error)
@@ -141,145 +143,6 @@ def angle_between(d: NDArray[np.float64], z: NDArray[np.float64]) -> NDArray[np.
     """
     d, z = _unit(d), _unit(z)
     return np.arctan2(np.linalg.norm(np.cross(d, z), axis=1), np.einsum("ki,ki->k", d, z))
-
-
-# --- forward evaluations -----------------------------------------------------------------------
-@dataclass(slots=True)
-class Evaluation:
-    """Forward solves of k rows: tip positions (k, 3), tangents (k, 3), their Jacobians w.r.t.
-    the tensions (k, 3, n) or None, which converged, why not, warm-start states, and per row
-    the forward check when the evaluation was one (sequential: (Shape, reason); batch:
-    (displacements, converged, reason))."""
-
-    positions: NDArray[np.float64]
-    directions: NDArray[np.float64]
-    position_jacobians: NDArray[np.float64] | None
-    direction_jacobians: NDArray[np.float64] | None
-    ok: NDArray[np.bool_]
-    reasons: list[str]
-    states: list[Any]
-    checks: list[Any]
-
-    def store(self, b: int, new: Evaluation, j: int) -> None:
-        """Row b becomes row j of ``new``."""
-        self.positions[b], self.directions[b] = new.positions[j], new.directions[j]
-        if self.position_jacobians is not None and new.position_jacobians is not None:
-            self.position_jacobians[b] = new.position_jacobians[j]
-            self.direction_jacobians[b] = new.direction_jacobians[j]
-        self.ok[b] = new.ok[j]
-        self.reasons[b] = new.reasons[j]
-        self.states[b] = new.states[j]
-        self.checks[b] = new.checks[j]
-
-
-def _skew(v: NDArray[np.float64]) -> NDArray[np.float64]:
-    out = np.zeros(v.shape[:-1] + (3, 3))
-    out[..., 0, 1], out[..., 0, 2] = -v[..., 2], v[..., 1]
-    out[..., 1, 0], out[..., 1, 2] = v[..., 2], -v[..., 0]
-    out[..., 2, 0], out[..., 2, 1] = -v[..., 1], v[..., 0]
-    return out
-
-
-def checked_solve(model: Model, actuation: Actuation, guess: Any) -> tuple[Shape | None, str]:
-    """(shape, '') for a converged, plausible solve; (shape or None, reason) otherwise."""
-    try:
-        shape = model.solve(actuation, initial_guess=guess, on_failure="flag")
-    except ConvergenceError as exc:
-        return exc.shape, " ".join(str(exc).split())
-    return shape, "" if shape.info.converged else (shape.info.message or "not converged")
-
-
-class TipEvaluator:
-    """One :meth:`Model.solve_tip` per row (Jacobian wanted) or one :meth:`Model.solve` (a
-    check: the gated Shape), each warm-started from the row's previous state."""
-
-    batched = False
-
-    def __init__(self, model: Model) -> None:
-        self.model = model
-        self.count = 0
-
-    def evaluate(self, tensions, states, jacobian: bool) -> Evaluation:
-        k, n = tensions.shape
-        P, Z = np.full((k, 3), np.nan), np.full((k, 3), np.nan)
-        JP = np.full((k, 3, n), np.nan) if jacobian else None
-        JZ = np.full((k, 3, n), np.nan) if jacobian else None
-        ok = np.zeros(k, dtype=bool)
-        reasons, new_states, checks = [""] * k, list(states), [None] * k
-        for b in range(k):
-            actuation = Actuation(tensions=tensions[b])
-            self.count += 1
-            if not jacobian:
-                shape, reason = checked_solve(self.model, actuation, states[b])
-                checks[b] = (shape, reason)
-                if shape is not None:
-                    new_states[b] = shape
-                    ok[b] = not reason
-                    P[b], Z[b] = shape.tip_position, shape.tip_rotation[:, 2]
-                reasons[b] = reason
-                continue
-            try:
-                tip = self.model.solve_tip(actuation, initial_guess=states[b])
-            except ConvergenceError as exc:  # e.g. a difference step the plausibility gate refuses
-                reasons[b] = " ".join(str(exc).split())
-                continue
-            ok[b] = bool(tip.converged and np.all(np.isfinite(tip.jacobian)))
-            reasons[b] = tip.reason if tip.converged else (tip.reason or "not converged")
-            if tip.state is not None:
-                new_states[b] = tip.state
-            if ok[b]:
-                P[b], Z[b] = tip.position, tip.rotation[:, 2]
-                JP[b] = tip.jacobian[:3]
-                JZ[b] = -_skew(Z[b]) @ tip.jacobian[3:]  # the tangent turns with dphi: dz = dphi x z
-        return Evaluation(P, Z, JP, JZ, ok, reasons, new_states, checks)
-
-
-class BatchEvaluator:
-    """Forward differences of :meth:`Model.solve_batch`: every row and its n neighbours in one
-    vectorized call (for the closed-form models of :data:`BATCH_MODELS`)."""
-
-    batched = True
-
-    def __init__(self, model: Model, tension_scale: float, upper: NDArray[np.float64]) -> None:
-        self.model = model
-        self.step = BATCH_DIFFERENCE_STEP * tension_scale  # N
-        self.upper = upper  # N
-        self.count = 0
-
-    def evaluate(self, tensions, states, jacobian: bool = True) -> Evaluation:
-        k, n = tensions.shape
-        # forward differences, backward where the step would pass the wire's upper bound
-        h = np.where(tensions + self.step > self.upper, -self.step, self.step)
-        rows = np.repeat(tensions[:, None, :], n + 1, axis=1)
-        rows[:, 1:, :] += h[:, :, None] * np.eye(n)[None]
-        self.count += k  # forward evaluations (each with its n difference neighbours)
-        result = self.model.solve_batch(tensions=rows.reshape(-1, n))
-        frames = batch_tips(self.model, result).reshape(k, n + 1, 3, 4)
-        positions, tangents = frames[..., 3], frames[..., 2]
-        p0, z0 = positions[:, 0], tangents[:, 0]
-        JP = np.swapaxes((positions[:, 1:] - p0[:, None]) / h[:, :, None], 1, 2)
-        JZ = np.swapaxes((tangents[:, 1:] - z0[:, None]) / h[:, :, None], 1, 2)
-        converged = np.asarray(result.converged, dtype=bool).reshape(k, n + 1)
-        ok = converged.all(axis=1) & np.all(np.isfinite(JP), axis=(1, 2))
-        why = getattr(result, "reasons", None)
-        reasons = ["" if ok[b] else ((why[b * (n + 1)] if why is not None else "")
-                                     or "a forward solve next to these tensions did not converge")
-                   for b in range(k)]
-        displacements = np.asarray(result.displacements).reshape(k, n + 1, n)[:, 0]
-        base_reasons = [("" if converged[b, 0] else reasons[b]) for b in range(k)]
-        checks = [(displacements[b], bool(converged[b, 0]), base_reasons[b]) for b in range(k)]
-        return Evaluation(p0, z0, JP, JZ, ok, reasons, list(states), checks)
-
-
-def batch_tips(model: Model, result: Any) -> NDArray[np.float64]:
-    """Tip frames of a batch as (B, 3, 4): ``[R | p]``."""
-    if hasattr(result, "tip_positions"):
-        return np.concatenate([result.tip_rotations, result.tip_positions[:, :, None]], axis=2)
-    # Transitional: constant_curvature's batch before it returned the generic BatchResult
-    # (it has bend vectors and a vectorized ``poses``); delete once that model's batch is merged.
-    b = np.asarray(result.bend_vectors)
-    p, R = model.poses(b, np.array([model.catheter.length]))
-    return np.concatenate([R[:, 0], p[:, 0, :, None]], axis=2)
 
 
 # --- the iteration -----------------------------------------------------------------------------
@@ -320,13 +183,82 @@ class Outcome:
     status: int
     iterations: int
     reason: str = ""
+    #: the first full step's (d, miss): its tension step and how far the checked tip landed
+    #: from the linearization's prediction (scaled residual), for :class:`PathPredictor`
+    first_miss: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None
+
+
+class PathPredictor:
+    """The second-order term of a path step, taken from the previous target of the path.
+
+    Each target of :func:`activecath.kinematics.ik.track` starts at the previous result, and its first
+    full step crosses one path step; where the linearization misses it is by the step's
+    second-order term ``1/2 H[d, d]`` (a 0.5 mm step of two_section misses by a few um, more
+    than the tolerance, and costs a second Jacobian and check). Along a smooth path that term
+    changes little from one target to the next, so the miss seen at the previous target,
+    scaled by ``(|d| / |d_prev|)^2``, is added to the residual the first full step aims at
+    (:func:`reach`): a secant-like predictor that leaves the linearization (the Jacobian at the
+    start, exact) and the least-tension rule of the step alone. It is used only where the new
+    step points within :data:`PREDICTOR_COSINE` of the previous one; the step is then checked
+    like any other (a forward solve, landed within a tenth of the tolerance as predicted),
+    and where it misses the iteration goes on as without it.
+    """
+
+    __slots__ = ("step", "miss")
+
+    def __init__(self) -> None:
+        self.step: NDArray[np.float64] | None = None
+        self.miss: NDArray[np.float64] | None = None
+
+    def bias(self, d: NDArray[np.float64]) -> NDArray[np.float64] | None:
+        """The predicted miss of full step ``d`` (scaled residual), or None."""
+        if self.step is None or self.miss is None:
+            return None
+        a, b = float(d @ d), float(self.step @ self.step)
+        if a <= 0.0 or b <= 0.0 or float(d @ self.step) < PREDICTOR_COSINE * math.sqrt(a * b):
+            return None
+        return self.miss * (a / b)
+
+    def learn(self, out: Outcome) -> None:
+        if out.first_miss is None:
+            self.step = self.miss = None
+        else:
+            self.step, self.miss = out.first_miss
+
+
+#: The path predictor is used where the new full step is this close in direction to the last.
+PREDICTOR_COSINE = 0.98
 
 
 def evaluate_point(task: Task, evaluator, row: int, x, state, jacobian: bool = True) -> Point:
     x = np.clip(np.asarray(x, dtype=float), 0.0, task.upper)
     ev = evaluator.evaluate(x[None] * task.tension_scale, [state], jacobian)
+    if task.directions is None:
+        point = _position_point(task, row, x, ev)
+        if point is not None:
+            return point
     r, A, pe, de = task.rows(ev, np.array([row]))
     return Point(x, ev, r[0], A[0], float(pe[0]), float(de[0]))
+
+
+def _position_point(task: Task, row: int, x, ev: Evaluation) -> Point | None:
+    """:meth:`Task.rows` of one evaluated, finite row of a position-only task, without its
+    batch machinery (most of a path step's own time); None where the general rule is needed."""
+    if not ev.ok[0]:
+        return None
+    L = task.length
+    diff = task.targets[row] - ev.positions[0]
+    d0, d1, d2 = float(diff[0]), float(diff[1]), float(diff[2])
+    pe = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+    if not math.isfinite(pe):
+        return None
+    if ev.position_jacobians is None:
+        A = np.zeros((3, task.n))
+    else:
+        A = ev.position_jacobians[0] * (task.tension_scale / L)
+        if not np.isfinite(A).all():
+            return None
+    return Point(x, ev, diff / L, A, pe, 0.0)
 
 
 def _met(task: Task, p: Point) -> bool:
@@ -337,11 +269,13 @@ def _scale(A: NDArray[np.float64]) -> float:
     return math.sqrt(max(float(np.einsum("mn,mn->", A, A)) / A.shape[1], 1e-30))
 
 
-def _step(task: Task, p: Point, lam: float, mu: float, active: NDArray[np.int8]) -> NDArray[np.float64]:
-    """The bounded step from p at damping ``lam`` and least-tension weight ``mu``: new tensions."""
+def _step(task: Task, p: Point, lam: float, mu: float, active: NDArray[np.int8],
+          r: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
+    """The bounded step from p at damping ``lam`` and least-tension weight ``mu`` (towards
+    residual ``r``, default p's): new tensions."""
     y = np.empty((1, task.n))
-    bounded_steps(p.A[None], p.r[None], p.x[None], task.upper, np.array([lam]), mu, active[None], y,
-                  np.zeros(1, dtype=np.int64))
+    bounded_steps(p.A[None], (p.r if r is None else r)[None], p.x[None], task.upper, np.array([lam]), mu,
+                  active[None], y, np.zeros(1, dtype=np.int64))
     return y[0]
 
 
@@ -349,11 +283,14 @@ def _open_part(A: NDArray[np.float64], d: NDArray[np.float64]) -> float:
     """Largest entry of the part of step ``d`` that the task does not see, ``d - A^+ A d``:
     directions whose singular value is below 100 mu count as unseen, as the step's
     least-tension term treats them (and as differenced Jacobians leave exact null spaces)."""
-    top = float(np.linalg.norm(A, 2))
+    # one SVD: the projection of d on the kept right singular vectors is what least squares
+    # with that cut-off (singular values at most rcond * the largest count as zero) gives
+    _, sv, vt = np.linalg.svd(A, full_matrices=False)
+    top = float(sv[0]) if sv.size else 0.0
     if top == 0.0:
         return float(np.max(np.abs(d), initial=0.0))
-    seen = np.linalg.lstsq(A, A @ d, rcond=min(100.0 * LEAST_TENSION_WEIGHT / top, 0.5))[0]
-    return float(np.max(np.abs(d - seen), initial=0.0))
+    v = vt[sv > min(100.0 * LEAST_TENSION_WEIGHT / top, 0.5) * top]
+    return float(np.max(np.abs(d - v.T @ (v @ d)), initial=0.0))
 
 
 def _landed_as_predicted(task: Task, q: Point) -> bool:
@@ -382,50 +319,67 @@ def _least_tension_here(p: Point, full: NDArray[np.float64], open_size: float | 
     return float(np.linalg.norm(full)) >= math.sqrt(p.norm2) - TENSION_STEP_TOLERANCE
 
 
-def _lands(task: Task, p: Point, y: NDArray[np.float64]) -> bool:
-    """The linearization puts the tip from p within a tenth of the tolerances at y."""
+def _lands(task: Task, p: Point, y: NDArray[np.float64], r: NDArray[np.float64] | None = None) -> bool:
+    """The linearization puts the tip from p within a tenth of the tolerances at y (the
+    residual ``r`` given: that residual's prediction)."""
     s = task.settings
-    predicted = p.r - p.A @ (y - p.x)
+    predicted = (p.r if r is None else r) - p.A @ (y - p.x)
     if np.linalg.norm(predicted[:3]) * task.length > 0.1 * s.tolerance:
         return False
     return task.directions is None or bool(
         np.linalg.norm(predicted[3:]) <= 0.1 * s.direction_tolerance * s.direction_weight)
 
 
-def reach(task: Task, evaluator, row: int, p: Point, *, max_iterations: int) -> Outcome:
+def reach(task: Task, evaluator, row: int, p: Point, *, max_iterations: int,
+          predictor: PathPredictor | None = None) -> Outcome:
     """Phase 1 (module docstring): Levenberg-Marquardt to the target, ending with a full
     least-tension step where it lands. Status SUCCESS (least tension to first order), POLISH
-    (within the tolerance; least tension still to be found), or why it stopped short."""
+    (within the tolerance; least tension still to be found), or why it stopped short.
+
+    ``predictor`` (along a path): the first full step aims at the residual plus the
+    predicted second-order miss (:class:`PathPredictor`); the outcome reports that step's miss."""
     n = task.n
     active = np.zeros(n, dtype=np.int8)
     radius = 1.0 + 0.5 * float(np.max(p.x, initial=0.0))
     floor = REACH_DAMPING * _scale(p.A)
     iterations = 0
+    first_miss = None
     while iterations < max_iterations:
         full = _step(task, p, 0.0, LEAST_TENSION_WEIGHT, active)
         full_size = float(np.max(np.abs(full - p.x), initial=0.0))
         if _met(task, p):
             if _least_tension_here(p, full):
-                return Outcome(p, SUCCESS, iterations)
+                return Outcome(p, SUCCESS, iterations, first_miss=first_miss)
             if full_size > CHECK_STEP:
-                return Outcome(p, POLISH, iterations)
-        if full_size <= CHECK_STEP and _lands(task, p, full):
+                return Outcome(p, POLISH, iterations, first_miss=first_miss)
+        aim = None
+        if iterations == 0 and predictor is not None and full_size <= CHECK_STEP:
+            bias = predictor.bias(full - p.x)
+            if bias is not None:
+                aim = p.r + bias
+                full = _step(task, p, 0.0, LEAST_TENSION_WEIGHT, active, aim)
+                full_size = float(np.max(np.abs(full - p.x), initial=0.0))
+        if full_size <= CHECK_STEP and _lands(task, p, full, aim):
             # the last step: a plain forward solve checks it (no Jacobian) where the evaluator can
+            first = iterations == 0
             iterations += 1
             q = evaluate_point(task, evaluator, row, full, p.state, jacobian=evaluator.batched)
+            if first and q.ok:
+                d = q.x - p.x
+                first_miss = (d, q.r - (p.r - p.A @ d))
             if _met(task, q):
                 if _landed_as_predicted(task, q):
-                    return Outcome(q, SUCCESS, iterations)
+                    return Outcome(q, SUCCESS, iterations, first_miss=first_miss)
                 # within the tolerance, but the linearization was off by more than it promised:
                 # the tension along directions the task sees only weakly may be off too (item 4
                 # of issue 22), so look again from q, with its Jacobian
                 q = q if q.has_jacobian else evaluate_point(task, evaluator, row, q.x, q.state)
                 if not q.ok:
-                    return Outcome(p, SUCCESS, iterations)
+                    return Outcome(p, SUCCESS, iterations, first_miss=first_miss)
                 p = q
                 continue
             if _met(task, p):
-                return Outcome(p, POLISH, iterations)
+                return Outcome(p, POLISH, iterations, first_miss=first_miss)
             if q.ok and q.pe < p.pe:  # closer, if not there: go on from it, with its Jacobian
                 q = q if q.has_jacobian else evaluate_point(task, evaluator, row, q.x, q.state)
                 if q.ok:
@@ -436,7 +390,8 @@ def reach(task: Task, evaluator, row: int, p: Point, *, max_iterations: int) -> 
         size = float(np.max(np.abs(y - p.x), initial=0.0))
         predicted = p.r - p.A @ (y - p.x)
         if size <= 1e-12 or float(predicted @ predicted) >= (1.0 - 1e-6) * float(p.r @ p.r):
-            return Outcome(p, STATIONARY, iterations)  # the bounded Gauss-Newton step gains nothing
+            # the bounded Gauss-Newton step gains nothing
+            return Outcome(p, STATIONARY, iterations, first_miss=first_miss)
         iterations += 1
         q = evaluate_point(task, evaluator, row, y, p.state)
         phi = float(p.r @ p.r)
@@ -451,8 +406,8 @@ def reach(task: Task, evaluator, row: int, p: Point, *, max_iterations: int) -> 
             if radius <= 1e-3 * TENSION_STEP_TOLERANCE:
                 why = "no step reduces the tip error any further" if q.ok else \
                     "the forward solves around this point fail: " + q.ev.reasons[0]
-                return Outcome(p, STALLED, iterations, why)
-    return Outcome(p, POLISH if _met(task, p) else LIMIT, iterations)
+                return Outcome(p, STALLED, iterations, why, first_miss)
+    return Outcome(p, POLISH if _met(task, p) else LIMIT, iterations, first_miss=first_miss)
 
 
 def _reach_step(task: Task, p: Point, radius: float, floor: float, active) -> NDArray[np.float64]:
@@ -583,13 +538,16 @@ def _tangent_basis(d: NDArray[np.float64]) -> NDArray[np.float64]:
     return np.stack([u, np.cross(d, u)])
 
 
-def solve_target(task: Task, evaluator, row: int, x0, state) -> Outcome:
-    """Both phases for target ``row`` from tensions ``x0`` (natural units)."""
+def solve_target(task: Task, evaluator, row: int, x0, state, predictor: PathPredictor | None = None) -> Outcome:
+    """Both phases for target ``row`` from tensions ``x0`` (natural units); ``predictor``
+    along a path (:class:`PathPredictor`, given the new first step's miss)."""
     p = evaluate_point(task, evaluator, row, x0, state)
     if not p.ok:
         return Outcome(p, FAILED, 0, "the forward solve at the starting tensions failed: " + p.ev.reasons[0])
     s = task.settings
-    out = reach(task, evaluator, row, p, max_iterations=s.max_iterations)
+    out = reach(task, evaluator, row, p, max_iterations=s.max_iterations, predictor=predictor)
+    if predictor is not None:
+        predictor.learn(out)
     if out.status != POLISH:
         return out
     polished = polish(task, evaluator, row, out.point, max_iterations=s.max_iterations)
