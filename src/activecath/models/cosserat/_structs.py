@@ -10,14 +10,16 @@ from typing import NamedTuple
 import numpy as np
 
 from .._rod_kernels import STATE_SIZE
+from .._strategy_rows import FREE_WIRE, PULL_CONTROL, TENSION_CONTROL, Settings, WarmRow  # noqa: F401
+from .._strategy_rows import no_warm as _no_warm
 
 __all__ = ["Detail", "Level", "Rod", "RowOutputs", "Rows", "Settings", "WarmRow", "last_row_outputs",
            "no_last_row_outputs", "no_warm", "row_outputs"]
 
 #: base-moment unknowns of the shooting problem (m(s0) has three components)
 MOMENT_UNKNOWNS = 3
-#: ``Rows.mode`` per wire, as :data:`..base.DISPLACEMENT` and :data:`..base.TENSION`
-FREE_WIRE, PULL_CONTROL, TENSION_CONTROL = 0, 1, 2
+#: no wire friction in any row (``Rows.span_factor``)
+NO_FRICTION = np.zeros((0, 0, 0))
 
 
 class Rod(NamedTuple):
@@ -61,7 +63,9 @@ class Rows(NamedTuple):
     """The batch: per row b, the straight-rod base moment ``x0`` (3), each wire's control
     ``mode`` (:data:`FREE_WIRE`, :data:`PULL_CONTROL`, :data:`TENSION_CONTROL`) and ``command``
     (N or m), the cold tensions for held wires ``cold`` (N), the start state ``y_start`` (18),
-    the tip moment ``m_tip`` (3) and the loads ``loads`` the sweep predictor compares."""
+    the tip moment ``m_tip`` (3), the loads ``loads`` the sweep predictor compares and the
+    wire friction ``span_factor`` (rows, n_spans, n_wires sorted: the tension factor of each
+    wire in each span, :meth:`._constants.CosseratConstants.span_factors`; empty: none)."""
 
     x0: np.ndarray
     mode: np.ndarray
@@ -70,26 +74,7 @@ class Rows(NamedTuple):
     y_start: np.ndarray
     m_tip: np.ndarray
     loads: np.ndarray
-
-
-class Settings(NamedTuple):
-    tolerance: float  # Newton, residual max-norm, N
-    max_iterations: int
-    pose_tolerance: float  # m, the error estimate's bound
-    with_strain: bool
-
-
-class WarmRow(NamedTuple):
-    """A previous solve to start the first row from (``have`` False: none): guesses (3 +
-    n_wires: base moment, every wire's tension) and Jacobians at the coarse and fine levels and
-    the taut held wires."""
-
-    have: bool
-    gc: np.ndarray
-    gf: np.ndarray
-    Jc: np.ndarray
-    Jf: np.ndarray
-    taut: np.ndarray
+    span_factor: np.ndarray = NO_FRICTION
 
 
 class RowOutputs(NamedTuple):
@@ -142,6 +127,4 @@ def no_last_row_outputs() -> tuple[np.ndarray, np.ndarray]:
 
 def no_warm(wire_count: int) -> WarmRow:
     """A :class:`WarmRow` that says: start cold."""
-    n = MOMENT_UNKNOWNS + wire_count
-    return WarmRow(False, np.zeros(n), np.zeros(n), np.zeros((0, 0)), np.zeros((0, 0)),
-                   np.zeros(wire_count, dtype=np.bool_))
+    return _no_warm(MOMENT_UNKNOWNS, wire_count)
