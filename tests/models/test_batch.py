@@ -97,3 +97,59 @@ def test_cosserat_pull_and_mixed_rows_run_in_the_kernel_and_equal_single_solves(
         np.testing.assert_allclose(batch.tensions[b], single.wire_tensions, atol=1e-7)
         assert batch.max_strain[b] == pytest.approx(single.max_strain, rel=1e-6)
         assert batch.warnings[b] == single.info.warnings
+
+
+def _fast_lane_actuations(n, L):
+    from activecath.models.actuation import WireFriction
+
+    s = np.linspace(0.0, L, 41)
+    fr = WireFriction(sliding=np.where(np.arange(n) % 2 == 0, 1.0, -1.0), coefficients=np.full(n, 0.2), s=s,
+                      wrap=0.8 * s / L)
+    d = np.full(n, np.nan)
+    d[0] = 0.006 * L
+    mixed_d = d.copy()
+    mixed_d[2] = 0.002 * L
+    mixed_t = np.where(np.isnan(mixed_d), 0.0, np.nan)
+    mixed_t[1] = 0.4
+    t = np.zeros(n)
+    t[0] = 1.5
+    g = np.array([0.0, -9.81, 0.0])
+    return {
+        "pull": ac.Actuation(displacements=d),
+        "mixed": ac.Actuation(displacements=mixed_d, tensions=mixed_t, tip_force=[0.0, 0.02, 0.0]),
+        "tension+gravity": ac.Actuation(tensions=t, gravity=g),
+        "pull+gravity": ac.Actuation(displacements=d, gravity=g),
+        "tension+friction": ac.Actuation(tensions=t, wire_friction=fr),
+        "pull+friction": ac.Actuation(displacements=d, wire_friction=fr),
+        "mixed+friction+gravity": ac.Actuation(displacements=mixed_d, tensions=mixed_t, gravity=g, wire_friction=fr),
+    }
+
+
+@pytest.mark.parametrize("case", ["pull", "mixed", "tension+gravity", "pull+gravity", "tension+friction",
+                                  "pull+friction", "mixed+friction+gravity"])
+def test_cosserat_fast_lane_is_the_full_strategy(monkeypatch, case):
+    """Single solves of every control, with gravity and wire friction, go through the
+    strategy's numba row driver (one row: the fast lane) and give what the Python strategy
+    gives (the lane switched off): to 1e-9 m, same flags, slack wires and tensions; cold and
+    warm started (the warm state of one solve starts the next, nearby one)."""
+    cat = ac.load_design("two_section")  # its backbone has a density: gravity acts
+    model = ac.get_model("cosserat", cat)
+    act = _fast_lane_actuations(cat.wire_count, cat.length)[case]
+    nearby = ac.Actuation(displacements=None if act.displacements is None else act.displacements * 1.05,
+                          tensions=act.tensions if act.displacements is not None else act.tensions * 1.05,
+                          tip_force=act.tip_force, gravity=act.gravity, wire_friction=act.wire_friction)
+    fast = model.solve(act)
+    fast_warm = model.solve(nearby, initial_guess=fast)
+    for shape in (fast, fast_warm):
+        assert shape.info.extra["attempts"] == ["two levels in one kernel call"]
+    monkeypatch.setattr(type(model), "_fast_lane", lambda self, *a, **k: None)
+    full = model.solve(act)
+    full_warm = model.solve(nearby, initial_guess=full)
+    for a, b in ((fast, full), (fast_warm, full_warm)):
+        assert a.info.converged == b.info.converged and a.info.converged
+        np.testing.assert_array_equal(a.wire_slack, b.wire_slack)
+        np.testing.assert_allclose(a.positions, b.positions, atol=1e-9, rtol=0)
+        np.testing.assert_allclose(a.wire_displacements, b.wire_displacements, atol=1e-9, rtol=0)
+        np.testing.assert_allclose(a.wire_tensions, b.wire_tensions, atol=1e-7, rtol=0)
+        assert a.max_strain == pytest.approx(b.max_strain, rel=1e-6)
+        assert a.info.warnings == b.info.warnings

@@ -36,6 +36,7 @@ __all__ = ["Detail", "Level", "Rod", "RowOutputs", "Rows", "Settings", "WarmRow"
 from ._structs import (  # noqa: F401 (the kernels' layout structs, re-exported for the model)
     FREE_WIRE,
     MOMENT_UNKNOWNS,
+    NO_FRICTION,
     PULL_CONTROL,
     TENSION_CONTROL,
     Detail,

@@ -13,7 +13,7 @@ from .._rod_kernels import STATE_SIZE
 from .._strategy_rows import FREE_WIRE, PULL_CONTROL, TENSION_CONTROL, Settings, WarmRow  # noqa: F401
 from .._strategy_rows import no_warm as _no_warm
 
-__all__ = ["Detail", "Level", "Rod", "RowOutputs", "Rows", "Settings", "WarmRow", "last_row_outputs",
+__all__ = ["NO_FRICTION", "Detail", "Level", "Rod", "RowOutputs", "Rows", "Settings", "WarmRow", "last_row_outputs",
            "no_last_row_outputs", "no_warm", "row_outputs"]
 
 #: base-moment unknowns of the shooting problem (m(s0) has three components)

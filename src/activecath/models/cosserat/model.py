@@ -379,30 +379,33 @@ class CosseratModel(BatchSolves, Sensitivities, Model):
         g[3:][held & ~(g[3:] > 0)] = 1e-3
         return S.WarmState(levels={1: (g, taut, None)}, fine=1, loads=self._load_vector(actuation, control))
 
-    def _fast_lane(self, actuation, control, warm):
-        """Tension control on the two nominal levels in one numba call (the batch kernel with
-        one row, :func:`._kernels.solve_rows`); None where the full strategy must take over (pull
-        control, gravity, a failed row, an estimate above the tolerance, another start)."""
+    def _fast_lane(self, actuation, control, warm, comp, span_factor):
+        """The two nominal levels in one numba call: the strategy's row driver with one row
+        (:func:`._kernels.solve_rows`), every control (tension, pull, mixed), gravity and wire
+        friction (``span_factor``, :meth:`span_factors`). None where the full strategy must take
+        over (a failed row, an estimate above the tolerance, a start it cannot take)."""
         opts = self.options
-        if (np.any(control.displaced) or actuation.gravity is not None or not opts.error_control
-                or not opts.continuation or actuation.wire_friction is not None):
+        if not opts.error_control or not opts.continuation:
             return None
+        n = self.catheter.wire_count
         g_c = g_f = J_c = J_f = None
+        taut = np.zeros(n, dtype=bool)
         if warm is not None:
             lv = warm.levels
             if 0 not in lv or 1 not in lv or lv[0][2] is None or lv[1][2] is None \
-                    or lv[0][2].shape != (3, 3) or lv[1][2].shape != (3, 3) or np.any(lv[1][1]):
+                    or not np.array_equal(lv[0][1], lv[1][1]):
                 return None
-            (g_c, _, J_c), (g_f, _, J_f) = lv[0], lv[1]
+            (g_c, taut, J_c), (g_f, _, J_f) = lv[0], lv[1]
+            size = 3 + int(np.count_nonzero(taut))
+            if J_c.shape != (size, size) or J_f.shape != (size, size):
+                return None
             loads = self._load_vector(actuation, control)
             pred = S.predict(warm, loads) if warm.history else None
             if pred is not None:
                 g_c, g_f = g_c + (pred - g_f), pred
-        cat = self.catheter
         lay = self.layout
-        n = cat.wire_count
-        tau = np.where(control.tensioned, control.value, 0.0)
-        _, _, y0 = self._loads(actuation)
+        held = control.displaced
+        f, point, y0 = self._loads(actuation)
         # what does not change from solve to solve is built once (a call's Python work is a
         # good part of a 0.3 ms solve): the rod without gravity, the levels, the settings
         fixed = self._fast_structs
@@ -411,31 +414,40 @@ class CosseratModel(BatchSolves, Sensitivities, Model):
                      self._kernel_settings(False), K.no_warm(n), np.zeros((1, n)), np.zeros((1, 0)))
             self._fast_structs = fixed
         rod, coarse, fine, detail, settings, no_warm, no_cold, no_loads = fixed
-        # no wire is pull-controlled here: control.mode is TENSION (= K.TENSION_CONTROL) or FREE
+        if actuation.gravity is not None or comp is not self._compliance:
+            rod = self._kernel_rod(f, point, comp)
+        cold = no_cold
+        if warm is None and np.any(held):
+            cold = self._cold_tensions(control)[None, :]  # the cold start's tensions, as the strategy's
+        # control.mode is FREE, DISPLACEMENT (= K.PULL_CONTROL) or TENSION (= K.TENSION_CONTROL)
+        command = np.where(control.mode == 0, 0.0, control.value)
         rows = K.Rows(self._straight_moment(actuation, 1.0)[None, :], control.mode.astype(np.int64)[None, :],
-                      tau[None, :], no_cold, y0[None, :], actuation.tip_moment[None, :], no_loads)
-        out = K.row_outputs(1, n, len(cat.sections))
+                      command[None, :], cold, y0[None, :], actuation.tip_moment[None, :], no_loads,
+                      span_factor[None] if len(span_factor) else K.NO_FRICTION)
+        out = K.row_outputs(1, n, len(self.catheter.sections))
         samples, J_out = K.last_row_outputs(self.plan(1).rows, n)
         warm_row = no_warm
         if g_c is not None:
             warm_row = K.WarmRow(True, np.ascontiguousarray(g_c, dtype=np.float64),
                                  np.ascontiguousarray(g_f, dtype=np.float64), np.ascontiguousarray(J_c),
-                                 np.ascontiguousarray(J_f), no_warm.taut)
+                                 np.ascontiguousarray(J_f), np.ascontiguousarray(taut, dtype=np.bool_))
         K.solve_rows(rows, rod, coarse, fine, detail, settings, 0, 1, warm_row, out, samples, J_out)
-        J2 = J_out[:, :3, :3]
         if out.status[0] != 2:
             return None
-        no_taut = np.zeros(cat.wire_count, dtype=bool)
+        taut_out = out.taut[0].copy()
+        size = 3 + int(np.count_nonzero(taut_out))
+        J2 = J_out[:, :size, :size]
         gc = out.xc[0].copy()
         gf = out.xf[0].copy()
         loads = self._load_vector(actuation, control)
         hist = ((loads, gf),)
         if warm is not None and warm.fine == 1 and warm.history:
             hist += warm.history[:2]
-        state = S.WarmState(levels={0: (gc, no_taut, J2[0].copy()), 1: (gf, no_taut, J2[1].copy())}, fine=1,
-                            loads=loads, history=hist)
-        return dict(samples=samples, lengths=out.lengths[0][lay.position], tau=tau, state=state,
-                    iterations=int(out.iterations[0]), evaluations=int(out.evaluations[0] % 1000000),
+        state = S.WarmState(levels={0: (gc, taut_out, J2[0].copy()), 1: (gf, taut_out.copy(), J2[1].copy())},
+                            fine=1, loads=loads, history=hist)
+        tau = np.where(np.isfinite(out.tensions[0]), out.tensions[0], 0.0)
+        return dict(samples=samples, lengths=out.lengths[0][lay.position], tau=tau, slack=held & ~taut_out,
+                    state=state, iterations=int(out.iterations[0]), evaluations=int(out.evaluations[0] % 1000000),
                     jacobians=int(out.evaluations[0] // 1000000), estimate=float(out.estimate[0]),
                     warm=warm is not None)
 
@@ -454,14 +466,14 @@ class CosseratModel(BatchSolves, Sensitivities, Model):
     def _solve(self, actuation: Actuation, control: WireControl, guess: Guess) -> Shape:
         self._check_routing(control)
         warm = self._warm_state(guess, actuation, control)
-        fast = self._fast_lane(actuation, control, warm)
-        if fast is None and warm is not None:
-            fast = self._fast_lane(actuation, control, None)  # the cold row before the full strategy
         comp = self._compliance if actuation.wire_compliances is None else actuation.wire_compliances
-        if fast is not None:
-            return self._fast_shape(control, fast, comp)
         # the friction factors depend on the actuation only: once per solve, for every level
         factor = self.span_factors(actuation)
+        fast = self._fast_lane(actuation, control, warm, comp, factor)
+        if fast is None and warm is not None:
+            fast = self._fast_lane(actuation, control, None, comp, factor)  # the cold row before the full strategy
+        if fast is not None:
+            return self._fast_shape(control, fast, comp, factor)
         result, state = self._controlled(actuation, control, warm, factor)
         return self._shape(control, result, state, comp, factor)
 
@@ -484,7 +496,7 @@ class CosseratModel(BatchSolves, Sensitivities, Model):
         return self._assemble_shape(control, comp, problem.plan, aux.samples, problem.path_lengths(aux), tau,
                                     control.displaced & ~out.taut, info, extra, state, span_factor)
 
-    def _fast_shape(self, control: WireControl, fast: dict, comp) -> Shape:
+    def _fast_shape(self, control: WireControl, fast: dict, comp, span_factor=None) -> Shape:
         plan = self.plan(1)
         info = dict(converged=True, iterations=fast["iterations"], residual=0.0, message="converged")
         extra = {"continuation_steps": 0, "active_set_rounds": 1, "rk4_steps": int(plan.steps_total), "level": 1,
@@ -492,7 +504,7 @@ class CosseratModel(BatchSolves, Sensitivities, Model):
                  "error_estimate": fast["estimate"],
                  "warm_start": fast["warm"], "attempts": ["two levels in one kernel call"], "level_iterations": []}
         return self._assemble_shape(control, comp, plan, fast["samples"], fast["lengths"] + self.layout.s0, fast["tau"],
-                                    np.zeros(self.catheter.wire_count, dtype=bool), info, extra, fast["state"])
+                                    fast["slack"], info, extra, fast["state"], span_factor)
 
     def _assemble_shape(self, control, comp, plan, samples, wire_lengths, tau, slack, info, extra, state,
                         span_factor=None) -> Shape:
