@@ -106,8 +106,18 @@ def test_single_solves(name, design):
         ac.Actuation(tensions=tension, gravity=[0.0, -9.81, 0.0]),
         ac.Actuation(displacements=pull, tip_force=[0.01, 0.0, 0.0]),
     ]
+    if model.capabilities.wire_friction:
+        # wire friction: per-span tensions in the fast lane (a warm start too) and the strategy
+        from activecath.models.actuation import WireFriction
+
+        s = np.linspace(0.0, model.catheter.length, 11)
+        fr = WireFriction(sliding=np.ones(n), coefficients=np.full(n, 0.2), s=s, wrap=s / model.catheter.length)
+        cases += [ac.Actuation(tensions=tension, wire_friction=fr), ac.Actuation(displacements=pull, wire_friction=fr)]
     solved = [_solve(model, a) for a in cases]
     assert solved[0] is not None and np.all(np.isfinite(solved[0].tip_position))
+    warm = solved[1]
+    if warm is not None and warm.converged:  # a warm-started pull solve (its taut set and Jacobians)
+        model.solve(ac.Actuation(displacements=pull * 1.1), initial_guess=warm, on_failure="flag")
 
 
 @pytest.mark.parametrize("name", BATCH_MODELS)

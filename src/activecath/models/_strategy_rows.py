@@ -397,7 +397,9 @@ def drive(evaluate, report, problem, coarse, fine, detail, rows_t, wires_t, sett
     tau = np.zeros(nw)
     tau_sorted = np.zeros(nw)
     have = warm.have
-    have2 = False  # two previous rows solved: a linear sweep predictor is possible
+    # two previous rows solved: a linear sweep predictor is possible (False, written as a
+    # run-time bool: a literal False would have numba compile :func:`_start` twice)
+    have2 = first < 0
     gc_prev = warm.gc.copy()
     gf_prev = warm.gf.copy()
     gc_prev2 = np.zeros(n_g)

@@ -192,9 +192,11 @@ class Sensitivities:
         try:
             self._check_routing(control)
             warm = self._warm_state(self.resolve_guess(initial_guess), actuation, control)
-            fast = self._fast_lane(actuation, control, warm)
+            comp = self._compliance if actuation.wire_compliances is None else actuation.wire_compliances
+            factor = self.span_factors(actuation)  # (the sensitivities refuse wire friction)
+            fast = self._fast_lane(actuation, control, warm, comp, factor)
             if fast is None and warm is not None:
-                fast = self._fast_lane(actuation, control, None)
+                fast = self._fast_lane(actuation, control, None, comp, factor)
             if fast is not None:
                 state, tip = fast["state"], fast["samples"][-1]
                 p, R, tau = tip[0:3].copy(), tip[3:12].reshape(3, 3).copy(), fast["tau"]
