@@ -116,7 +116,7 @@ def test_single_solves(name, design):
     solved = [_solve(model, a) for a in cases]
     assert solved[0] is not None and np.all(np.isfinite(solved[0].tip_position))
     warm = solved[1]
-    if warm is not None and warm.converged:  # a warm-started pull solve (its taut set and Jacobians)
+    if warm is not None and warm.info.converged:  # a warm-started pull solve (its taut set and Jacobians)
         model.solve(ac.Actuation(displacements=pull * 1.1), initial_guess=warm, on_failure="flag")
 
 
