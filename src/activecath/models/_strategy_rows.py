@@ -17,10 +17,12 @@ numba code that iterates a model's equilibrium over rows. It owns
 
 What is the model's comes in as two jitted functions (numba dispatchers, passed as arguments).
 The model calls :func:`drive` from its own ``@njit(cache=True)`` entry point with its global
-kernels; every function here is inlined there (``inline="always"``), so a dispatcher is never
-a run-time value: the call is resolved when the entry is compiled and the entry caches (a
-dispatcher passed as a value is a process-local address, which numba refuses to cache; and a
-jitted function called from Python with a dispatcher argument pays ~30 us of typing a call):
+kernels, and every function on the way is inlined there (``inline="always"``, the model's two
+kernels too), so a dispatcher is never a run-time value: the calls are resolved when the entry
+is compiled, and the entry caches. (A dispatcher passed as a value is a process-local address,
+which numba refuses to cache; a jitted function called from Python with a dispatcher argument
+pays ~30 us of typing per call; and with the model's kernels compiled apart, the first solve's
+compilation took ~30 % more CPU than with one inlined function.)
 
 ``evaluate(problem, level, b, x, tau_sorted, unknown, pull, want_sens, samples)``
     the residual and its Jacobian at unknowns ``x`` for row ``b`` at resolution ``level``:

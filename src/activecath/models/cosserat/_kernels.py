@@ -221,7 +221,7 @@ def _bend_strain_max(samples, tendon_counts, offsets, tau, kse, kbt, radius, ski
     return best
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _evaluate(problem, level, b, x, tau_sorted, unknown, pull, want, samples):
     """The cosserat ``evaluate`` of the strategy's row driver (:func:`.._strategy_rows.drive`):
     :func:`residual` for row ``b`` (its start state, tip moment and wire friction) at ``level``."""
@@ -232,7 +232,7 @@ def _evaluate(problem, level, b, x, tau_sorted, unknown, pull, want, samples):
                     (point_force, f), want, samples, m_tip[b], lever, pull, friction)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _report(problem, detail, extra, b, y, samples, tau_sorted, with_strain):
     """The cosserat ``report`` of the strategy's row driver: tip pose, frames at the section
     ends and (``with_strain``) the largest bending strain of a converged row at the fine level
@@ -258,8 +258,8 @@ def _report(problem, detail, extra, b, y, samples, tau_sorted, with_strain):
 def _solve_rows(problem, coarse, fine, detail, rows_t, wires_t, settings_t, first, last, warm_t, out_t, extra,
                 samples_out, J_out):
     """The cosserat entry of the strategy's row driver: :func:`.._strategy_rows.drive` with
-    :func:`_evaluate` and :func:`_report` (a global call with the dispatchers: compiled and
-    cached once, no typing of function arguments at a call from Python). The GIL is released
+    :func:`_evaluate` and :func:`_report` (globals, all inlined here: one function compiled and
+    cached, no typing of function arguments at a call from Python). The GIL is released
     (``nogil``): the caller runs chunks of rows in threads, in parallel."""
     fine_rows = detail[0]
     samples_a = np.zeros((fine_rows, STATE_SIZE))
