@@ -153,3 +153,4 @@ def test_cosserat_fast_lane_is_the_full_strategy(monkeypatch, case):
         np.testing.assert_allclose(a.wire_tensions, b.wire_tensions, atol=1e-7, rtol=0)
         assert a.max_strain == pytest.approx(b.max_strain, rel=1e-6)
         assert a.info.warnings == b.info.warnings
+        assert a.info.extra["active_set_rounds"] == b.info.extra["active_set_rounds"]

@@ -112,14 +112,16 @@ class WarmRow(NamedTuple):
 class RowOutputs(NamedTuple):
     """What :func:`drive` writes per row (the model's own outputs aside); only
     :func:`row_outputs` sizes it. Coarse and fine guesses (the model's unknowns, every wire's
-    tension), status, iterations, packed evaluations, error estimate, wire path lengths (sorted
-    wires), tensions and taut flags (design order)."""
+    tension), status, iterations, packed evaluations, slack-set rounds at the fine level (Newton
+    solves of one set each, as :func:`._strategy.active_set` counts them), error estimate, wire
+    path lengths (sorted wires), tensions and taut flags (design order)."""
 
     xc: np.ndarray
     xf: np.ndarray
     status: np.ndarray
     iterations: np.ndarray
     evaluations: np.ndarray
+    rounds: np.ndarray
     estimate: np.ndarray
     lengths: np.ndarray
     tensions: np.ndarray
@@ -131,7 +133,7 @@ def row_outputs(rows: int, own_unknowns: int, wire_count: int) -> RowOutputs:
     n_g = own_unknowns + wire_count
     return RowOutputs(
         np.zeros((rows, n_g)), np.zeros((rows, n_g)), np.zeros(rows, np.int64), np.zeros(rows, np.int64),
-        np.zeros(rows, np.int64), np.full(rows, np.inf), np.full((rows, wire_count), np.nan),
+        np.zeros(rows, np.int64), np.zeros(rows, np.int64), np.full(rows, np.inf), np.full((rows, wire_count), np.nan),
         np.full((rows, wire_count), np.nan), np.zeros((rows, wire_count), dtype=np.bool_),
     )
 
@@ -197,10 +199,10 @@ def _solve_level(evaluate, problem, level, g0, taut0, J0, near, b, rows, wires, 
     The rules of :func:`._strategy.active_set` (:func:`._strategy_kernels.slack_step`),
     started from guess ``g0`` (the model's unknowns, every wire's tension in design order) and
     set ``taut0`` with Jacobian ``J0`` (``near``: a neighbour's). Returns (ok, g, taut, J,
-    y_end, lengths (sorted wires), which sample buffer holds the samples); ``tally`` (2,) adds
-    the iterations and the packed evaluations. Not converged (``ok`` False) where the set
-    cycles or Newton fails with one taut wire or none (the caller hands the row to the full
-    strategy).
+    y_end, lengths (sorted wires), which sample buffer holds the samples); ``tally`` (3,) adds
+    the iterations, the packed evaluations and the rounds (a Newton solve of one set each). Not
+    converged (``ok`` False) where the set cycles or Newton fails with one taut wire or none
+    (the caller hands the row to the full strategy).
     """
     nw = wires.position.shape[0]
     nb = rows.x0.shape[1]
@@ -243,6 +245,7 @@ def _solve_level(evaluate, problem, level, g0, taut0, J0, near, b, rows, wires, 
             return False, g, taut, Jn, y, lengths, kept
         seen[n_seen] = key
         n_seen += 1
+        tally[2] += 1
         nu = 0
         for w in range(nw):
             if taut[w]:
@@ -395,7 +398,7 @@ def drive(evaluate, report, problem, coarse, fine, detail, rows_t, wires_t, sett
     nb = rows.x0.shape[1]
     n_g = nb + nw
     sc = samples_a[:0]
-    tally = np.zeros(2, dtype=np.int64)
+    tally = np.zeros(3, dtype=np.int64)
     tau = np.zeros(nw)
     tau_sorted = np.zeros(nw)
     have = warm.have
@@ -429,6 +432,7 @@ def drive(evaluate, report, problem, coarse, fine, detail, rows_t, wires_t, sett
         g2, taut2, J2, y2, l2, k2 = g0, taut0, J0, y1, np.zeros(nw), 0
         g_start, taut_start, J_start, near_start = g0, taut0, J0, near
         for lv in range(2):
+            tally[2] = 0  # the rounds of the last level solved
             level = coarse if lv == 0 else fine
             buf_a = sc if lv == 0 else samples_a
             buf_b = sc if lv == 0 else samples_b
@@ -451,6 +455,7 @@ def drive(evaluate, report, problem, coarse, fine, detail, rows_t, wires_t, sett
                     J_start = Jf
         out.iterations[b] = tally[0]
         out.evaluations[b] = tally[1]
+        out.rounds[b] = tally[2]
         for a in range(n_g):
             out.xc[b, a] = g1[a]
         if not ok1:

@@ -285,6 +285,6 @@ def solve_rows(rows: Rows, rod: Rod, coarse: Level, fine: Level, detail: Detail,
     _solve_rows(problem, tuple(coarse), tuple(fine), tuple(detail),
                 (rows.x0, rows.mode, rows.command, rows.cold, rows.loads),
                 (rod.position, rod.straight, rod.compliance, rod.pull_scale, rod.lever), tuple(settings), first, last,
-                tuple(warm), (out.xc, out.xf, out.status, out.iterations, out.evaluations, out.estimate, out.lengths,
-                              out.tensions, out.taut),
+                tuple(warm), (out.xc, out.xf, out.status, out.iterations, out.evaluations, out.rounds, out.estimate,
+                              out.lengths, out.tensions, out.taut),
                 (out.tip_position, out.tip_rotation, out.section_rotations, out.strain), samples_out, J_out)

@@ -81,8 +81,9 @@ class RowOutputs(NamedTuple):
     """What :func:`solve_rows` writes per row; only :func:`row_outputs` sizes it.
 
     Coarse and fine guesses (base moment, every wire's tension), status, iterations, packed
-    evaluations, error estimate, tip position and frame, section-end frames, wire path lengths
-    (sorted wires), largest bending strain, tensions and taut flags (design order).
+    evaluations, slack-set rounds at the fine level, error estimate, tip position and frame,
+    section-end frames, wire path lengths (sorted wires), largest bending strain, tensions and
+    taut flags (design order).
     """
 
     xc: np.ndarray
@@ -90,6 +91,7 @@ class RowOutputs(NamedTuple):
     status: np.ndarray
     iterations: np.ndarray
     evaluations: np.ndarray
+    rounds: np.ndarray
     estimate: np.ndarray
     tip_position: np.ndarray
     tip_rotation: np.ndarray
@@ -106,7 +108,8 @@ def row_outputs(rows: int, wire_count: int, section_count: int) -> RowOutputs:
     n_g = MOMENT_UNKNOWNS + wire_count
     return RowOutputs(
         np.zeros((rows, n_g)), np.zeros((rows, n_g)), np.zeros(rows, np.int64),
-        np.zeros(rows, np.int64), np.zeros(rows, np.int64), np.full(rows, np.inf), np.full((rows, 3), nan),
+        np.zeros(rows, np.int64), np.zeros(rows, np.int64), np.zeros(rows, np.int64), np.full(rows, np.inf),
+        np.full((rows, 3), nan),
         np.full((rows, 3, 3), nan), np.full((rows, section_count, 3, 3), nan), np.full((rows, wire_count), nan),
         np.full(rows, nan), np.full((rows, wire_count), nan), np.zeros((rows, wire_count), dtype=np.bool_),
     )

@@ -447,7 +447,8 @@ class CosseratModel(BatchSolves, Sensitivities, Model):
                             fine=1, loads=loads, history=hist)
         tau = np.where(np.isfinite(out.tensions[0]), out.tensions[0], 0.0)
         return dict(samples=samples, lengths=out.lengths[0][lay.position], tau=tau, slack=held & ~taut_out,
-                    state=state, iterations=int(out.iterations[0]), evaluations=int(out.evaluations[0] % 1000000),
+                    state=state, iterations=int(out.iterations[0]), rounds=int(out.rounds[0]),
+                    evaluations=int(out.evaluations[0] % 1000000),
                     jacobians=int(out.evaluations[0] // 1000000), estimate=float(out.estimate[0]),
                     warm=warm is not None)
 
@@ -499,7 +500,8 @@ class CosseratModel(BatchSolves, Sensitivities, Model):
     def _fast_shape(self, control: WireControl, fast: dict, comp, span_factor=None) -> Shape:
         plan = self.plan(1)
         info = dict(converged=True, iterations=fast["iterations"], residual=0.0, message="converged")
-        extra = {"continuation_steps": 0, "active_set_rounds": 1, "rk4_steps": int(plan.steps_total), "level": 1,
+        extra = {"continuation_steps": 0, "active_set_rounds": fast["rounds"], "rk4_steps": int(plan.steps_total),
+                 "level": 1,
                  "rk4_passes": fast["evaluations"], "sensitivity_passes": fast["jacobians"],
                  "error_estimate": fast["estimate"],
                  "warm_start": fast["warm"], "attempts": ["two levels in one kernel call"], "level_iterations": []}
