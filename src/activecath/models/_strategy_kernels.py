@@ -1,9 +1,9 @@
-"""The solve strategy's rules for numba batch drivers: the same rules as :mod:`._strategy`.
+"""The solve strategy's rules for its numba row driver: the same rules as :mod:`._strategy`.
 
-:mod:`._strategy` solves one load case from Python; a model's batch kernel solves many rows in
-numba, each warm-started from the previous row of its chunk. The rules that decide a row are
-the strategy's, not the model's, and live here once so that every batch driver applies them
-the same way:
+:mod:`._strategy` solves one load case from Python; its row driver (:mod:`._strategy_rows`)
+solves rows in numba (a batch, or one row: a model's fast lane), each warm-started from the
+previous row of its chunk. The rules that decide a row are the strategy's, not the model's,
+and live here once so that the Python strategy and the row driver apply them the same way:
 
 - :func:`on_a_line`: the sweep predictor's test (the row's loads continue a straight, evenly
   spaced line through the previous two rows: extrapolate linearly, as :func:`._strategy.predict`
