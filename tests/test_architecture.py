@@ -365,3 +365,26 @@ def test_public_names_resolve_to_what_they_name():
             assert not isinstance(value, types.ModuleType), f"activecath.{name} is a module"
             home = importlib.import_module(f"activecath.{activecath._EXPORTS[name]}")
             assert getattr(home, name) is value, name
+
+
+def test_the_kernel_cache_follows_every_kernel_source():
+    """numba checks a stored kernel against its own file only; activecath chooses the cache
+    folder by a hash of the modules listed in ``design.cache_dirs.KERNEL_MODULES``. Those must
+    be every module that defines a kernel and every module of ours they import at their top
+    (constants and structs frozen into a kernel), and nothing else (a stale name)."""
+    import re
+
+    from activecath.design import cache_dirs
+
+    kernel = {m for m, path in ALL_MODULES.items() if re.search(r"@(numba\.)?n?jit\b|\bnjit\(", path.read_text())}
+    closure, todo = set(kernel), list(kernel)
+    while todo:
+        m = todo.pop()
+        for imp in INTERNAL:
+            if (imp.importer == m and not imp.deferred and not imp.type_only and imp.target in ALL_MODULES
+                    and not is_package(imp.target) and imp.target not in closure):
+                closure.add(imp.target)
+                todo.append(imp.target)
+    listed = {f"{ROOT}." + name.removesuffix(".py").replace("/", ".") for name in cache_dirs.KERNEL_MODULES}
+    assert closure - listed == set(), "kernel sources missing from KERNEL_MODULES"
+    assert listed - closure == set(), "KERNEL_MODULES names modules that are not kernel sources"

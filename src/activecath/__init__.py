@@ -142,3 +142,14 @@ def lazy_exports(package: str, where: dict[str, str], namespace: dict[str, Any],
 
 __getattr__, __dir__ = lazy_exports(__name__, _EXPORTS, globals(), __all__,
                                    modules=frozenset({"ik", "workspace"}))
+
+
+def _configure_kernel_cache() -> None:
+    # before any kernel module is imported: numba reads its cache folder when a kernel is
+    # defined, and the folder follows every kernel module's source (design/cache_dirs.py says why)
+    from .design import cache_dirs
+
+    cache_dirs.configure()
+
+
+_configure_kernel_cache()

@@ -29,14 +29,11 @@ from functools import lru_cache
 from importlib import resources
 from pathlib import Path
 
+from .cache_dirs import CACHE_ENV, cache_dir
 from .catheter import Catheter
 from .fileio import write_bytes_atomic
 
 __all__ = ["CACHE_ENV", "MAX_ENTRIES", "cache_dir", "load"]
-
-#: Environment variable naming the cache directory (default: the platform's user cache
-#: directory for ``activecath``, e.g. ``~/.cache/activecath`` on Linux).
-CACHE_ENV = "ACTIVECATH_CACHE_DIR"
 
 #: Sources that decide the Catheter a design file gives: every module of this package.
 _SOURCES = tuple(sorted(p.name for p in Path(__file__).parent.glob("*.py")))
@@ -44,19 +41,6 @@ _SOURCES = tuple(sorted(p.name for p in Path(__file__).parent.glob("*.py")))
 MAX_ENTRIES = 256
 #: Bumped when the stored layout changes in a way the source hash would not show.
 _FORMAT = 1
-
-
-def cache_dir() -> Path:
-    """Where activecath keeps data it can rebuild (stored designs, the IK's start tables):
-    ``$ACTIVECATH_CACHE_DIR`` when set, else the platform's user cache directory
-    (``platformdirs.user_cache_dir("activecath")``). Here, in a module that imports only the
-    design's dataclasses, so that reading a stored design costs no numba import."""
-    given = os.environ.get(CACHE_ENV, "").strip()
-    if given:
-        return Path(given).expanduser()
-    from platformdirs import user_cache_dir
-
-    return Path(user_cache_dir("activecath", appauthor=False))
 
 
 @lru_cache(maxsize=1)
