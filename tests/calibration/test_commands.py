@@ -85,6 +85,16 @@ def test_latency_without_time_exit_2(capsys, tmp_path):
     assert out == "" and not (tmp_path / "out").exists()
 
 
+def test_fit_latency_without_time_exit_2(capsys, tmp_path):
+    # asked for explicitly, latency is not silently dropped (the default groups drop it)
+    rec = tmp_path / "no_time.csv"
+    rec.write_text("pull_1_mm,tip_x_mm,tip_y_mm,tip_z_mm\n" + "".join(f"{k},0,0,100\n" for k in range(8)))
+    code, out, err = run(capsys, "calibrate", SMALL, rec, "--fit", "registration,latency", "--out",
+                         tmp_path / "out", "--json")
+    assert code == 2 and "--fit latency" in err and "time_s" in err and err.count("\n") == 1
+    assert out == "" and not (tmp_path / "out").exists()
+
+
 def test_calibrate_without_tips_exit_2(capsys, tmp_path):
     rec = tmp_path / "no_tips.csv"
     rec.write_text("pull_1_mm\n0\n1\n")

@@ -126,3 +126,12 @@ def test_optional_groups_set_what_they_name(design, recording):
         assert params[name].get(cat) == pytest.approx(value)
     assert "tracker_latency_s" not in {p.name for p in parameters_for(design, replace(recording, time=None),
                                                                       ("latency",))}
+
+
+def test_table_holds_the_registered_pulls(design, recording):
+    # a latency of one sampling step: the registered pulls are the recorded ones advanced by one
+    # row (the last repeated), beside the pulls as recorded
+    table = replay(_late(design, STEP), recording).table()
+    recorded = recording.pulls[:, 0] / 1e-3
+    assert np.array_equal(table["pull_1_mm"], recorded)
+    np.testing.assert_allclose(table["registered_pull_1_mm"], np.append(recorded[1:], recorded[-1]), atol=1e-12)

@@ -86,7 +86,6 @@ def cmd_replay(args: argparse.Namespace) -> int:
 
 def cmd_calibrate(args: argparse.Namespace) -> int:
     from ..models.extras import require
-    from ..studies.calibration.fit import DEFAULT_FIT
     from ..studies.calibration.pipeline import calibrate, write_calibration
     from .args import CliError, writable_folder
 
@@ -94,7 +93,7 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     writable_folder("--out", args.out)
     if args.max_evaluations < 1:
         raise CliError(f"--max-evaluations {args.max_evaluations}: must be >= 1")
-    groups = DEFAULT_FIT if not args.fit else tuple(g.strip() for g in args.fit.split(",") if g.strip())
+    groups = None if not args.fit else tuple(g.strip() for g in args.fit.split(",") if g.strip())
     cal = calibrate(args.design, args.recording, validate=args.validate, fit=groups, model=args.model,
                     progress=not args.json, max_evaluations=args.max_evaluations)
     try:

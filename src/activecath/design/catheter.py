@@ -310,12 +310,17 @@ class Tracker:
         s, the temporal registration of a recording: a row measured at time ``t`` is the
         robot's response to the commands the recording holds at ``t + latency`` (positive: the
         recorded commands lag the measured tip, i.e. the value written with a row is stale).
+    gravity : ndarray, shape (3,), or None
+        Gravitational acceleration in the tracker's frame, m/s^2 (None: the recording's robot
+        is replayed without gravity). A replay gives the models ``rotation.T @ gravity`` (the base
+        frame's); it needs the backbone's density (and the disks' for their weight).
     """
 
     rotation: NDArray[np.float64] = field(default_factory=lambda: np.eye(3))
     translation: NDArray[np.float64] = field(default_factory=lambda: np.zeros(3))
     marker_offset: float = 0.0
     latency: float = 0.0
+    gravity: NDArray[np.float64] | None = None
 
     def __post_init__(self) -> None:
         R = np.array(self.rotation, dtype=np.float64)
@@ -326,18 +331,31 @@ class Tracker:
         _require(t.shape == (3,) and np.all(np.isfinite(t)), "tracker translation must be 3 finite numbers")
         _require(math.isfinite(self.marker_offset), f"marker_offset must be finite, got {self.marker_offset!r}")
         _require(math.isfinite(self.latency), f"tracker latency must be finite, got {self.latency!r}")
+        if self.gravity is not None:
+            g = np.array(self.gravity, dtype=np.float64)
+            _require(g.shape == (3,) and np.all(np.isfinite(g)), "tracker gravity must be 3 finite numbers (m/s^2)")
+            g.setflags(write=False)
+            object.__setattr__(self, "gravity", g)
         R.setflags(write=False)
         t.setflags(write=False)
         object.__setattr__(self, "rotation", R)
         object.__setattr__(self, "translation", t)
 
+    @property
+    def base_gravity(self) -> NDArray[np.float64] | None:
+        """Gravity in the base frame, m/s^2 (``rotation.T @ gravity``), or None."""
+        return None if self.gravity is None else self.rotation.T @ self.gravity
+
     def __eq__(self, other: object) -> bool:
         return (isinstance(other, Tracker) and np.array_equal(self.rotation, other.rotation)
                 and np.array_equal(self.translation, other.translation)
-                and self.marker_offset == other.marker_offset and self.latency == other.latency)
+                and self.marker_offset == other.marker_offset and self.latency == other.latency
+                and (self.gravity is None) == (other.gravity is None)
+                and (self.gravity is None or np.array_equal(self.gravity, other.gravity)))
 
     def __hash__(self) -> int:
-        return hash((self.rotation.tobytes(), self.translation.tobytes(), self.marker_offset, self.latency))
+        return hash((self.rotation.tobytes(), self.translation.tobytes(), self.marker_offset, self.latency,
+                     None if self.gravity is None else self.gravity.tobytes()))
 
     def markers_from_tips(self, positions: NDArray[np.float64], rotations: NDArray[np.float64]) -> NDArray[np.float64]:
         """Marker positions in the tracker's frame, m, shape (n, 3), from tip poses in the base
@@ -407,6 +425,8 @@ class Catheter:
                 f"wires[{i + 1}].routing_radius_mm = {w.routing_radius * 1e3:g}: must exceed the "
                 f"backbone radius {self.backbone.outer_radius * 1e3:g} mm",
             )
+        _require(self.tracker is None or self.tracker.gravity is None or self.backbone.material.density is not None,
+                 "tracker.gravity_m_per_s2 needs backbone.density_kg_m3 (the weight it acts on)")
 
     # --- layout -------------------------------------------------------------------------
     @property

@@ -29,7 +29,7 @@ Recordings (optional)
 train, a sheath; ``Catheter.wire_compliances``); ``wires[i].zero_offset_mm`` is the recorded pull
 at which the wire is just straight (replays give the models ``pull - zero_offset``); the
 ``[tracker]`` table (``rotation_vector_deg``, ``translation_mm``, ``marker_offset_mm``,
-``latency_s``) says where and when a position tracker sees the tip
+``latency_s``, ``gravity_m_per_s2``) says where and when a position tracker sees the tip
 (:class:`~activecath.design.Tracker`; a row measured at ``t`` responds to the recorded commands
 at ``t + latency_s``). ``activecath calibrate``
 fits them and writes them here.
@@ -149,6 +149,9 @@ class TrackerSpec(_Strict):
     marker_offset_mm: Annotated[float, Field(ge=-1000, le=1000, allow_inf_nan=False)] = 0.0
     # a row measured at t responds to the recording's commands at t + latency_s (design.Tracker)
     latency_s: Annotated[float, Field(ge=-60, le=60, allow_inf_nan=False)] = 0.0
+    # gravitational acceleration in the tracker's frame (design.Tracker.gravity); absent = none
+    gravity_m_per_s2: Annotated[list[Annotated[float, Field(ge=-100, le=100, allow_inf_nan=False)]],
+                                Field(min_length=3, max_length=3)] | None = None
 
 
 class DesignSpec(_Strict):
@@ -378,7 +381,8 @@ def _tracker(spec: TrackerSpec) -> Tracker:
 
     rotation = Rotation.from_rotvec(np.array(spec.rotation_vector_deg) * DEG).as_matrix()
     return Tracker(rotation=rotation, translation=np.array(spec.translation_mm) * MM,
-                   marker_offset=spec.marker_offset_mm * MM, latency=spec.latency_s)
+                   marker_offset=spec.marker_offset_mm * MM, latency=spec.latency_s,
+                   gravity=None if spec.gravity_m_per_s2 is None else np.array(spec.gravity_m_per_s2))
 
 
 def _tracker_dict(tracker: Tracker) -> dict[str, Any]:
@@ -388,7 +392,8 @@ def _tracker_dict(tracker: Tracker) -> dict[str, Any]:
     return {"rotation_vector_deg": [_edge(v) for v in rotvec],
             "translation_mm": [_edge(v / MM) for v in tracker.translation],
             "marker_offset_mm": _edge(tracker.marker_offset / MM)} | (
-                {"latency_s": _edge(tracker.latency)} if tracker.latency != 0.0 else {})
+                {"latency_s": _edge(tracker.latency)} if tracker.latency != 0.0 else {}) | (
+                {"gravity_m_per_s2": [_edge(v) for v in tracker.gravity]} if tracker.gravity is not None else {})
 
 
 def _fraction(percent: float | None) -> float | None:

@@ -142,6 +142,7 @@ def replay_rows(
     start: FrictionState | None = None,
     initial_guess: Shape | None = None,
     on_row: Callable[[int], None] | None = None,
+    gravity: NDArray[np.float64] | None = None,
 ) -> Iterator[Row]:
     """Solve a path of commands in order, carrying every wire's friction state (module docs).
 
@@ -161,6 +162,9 @@ def replay_rows(
         The state before the first row (default :meth:`FrictionState.at_rest`).
     initial_guess : Shape, optional
         Warm start of the first row.
+    gravity : ndarray (3,), optional
+        Gravitational acceleration in the base frame, m/s^2, the same in every row
+        (``Actuation.gravity``; the design needs a backbone density).
 
     Yields
     ------
@@ -191,7 +195,7 @@ def replay_rows(
     state = FrictionState.at_rest(cat) if start is None else start
     guess = initial_guess
     for k in range(pulls.shape[0]):
-        row = _solve_row(model, pulls[k], tensions[k], state, guess, mu, comp, frictional, can_stick)
+        row = _solve_row(model, pulls[k], tensions[k], state, guess, mu, comp, frictional, can_stick, gravity)
         state = row.friction
         if row.shape.info.converged:
             guess = row.shape
@@ -200,7 +204,8 @@ def replay_rows(
         yield row
 
 
-def _solve_row(model, pull, tension, state: FrictionState, guess, mu, comp, frictional, can_stick=True) -> Row:
+def _solve_row(model, pull, tension, state: FrictionState, guess, mu, comp, frictional, can_stick=True,
+               gravity=None) -> Row:
     held = np.isfinite(pull)
     pulled = np.isfinite(tension)
     command = np.where(held, pull, np.where(pulled, tension, np.nan))
@@ -209,7 +214,7 @@ def _solve_row(model, pull, tension, state: FrictionState, guess, mu, comp, fric
     if not frictional:
         # the frictionless loop is the model's own solve, warm-started, and nothing else
         shape = model.solve(Actuation(displacements=np.where(held, pull, np.nan),
-                                      tensions=np.where(pulled, tension, np.nan)),
+                                      tensions=np.where(pulled, tension, np.nan), gravity=gravity),
                             initial_guess=guess, on_failure="flag")
         tau = np.nan_to_num(shape.wire_tensions)
         return Row(shape, replace(state, sliding=_directions(delta, state.sliding), command=command,
@@ -233,7 +238,8 @@ def _solve_row(model, pull, tension, state: FrictionState, guess, mu, comp, fric
             Actuation(displacements=np.where(stuck, state.shortening, np.where(held, pull, np.nan)),
                       tensions=np.where(pulled, tension, np.nan),
                       wire_compliances=np.where(stuck, 0.0, comp) if np.any(stuck) else None,
-                      wire_friction=WireFriction(sliding=sliding, coefficients=mu, s=state.s, wrap=profile)),
+                      wire_friction=WireFriction(sliding=sliding, coefficients=mu, s=state.s, wrap=profile),
+                      gravity=gravity),
             initial_guess=guess, on_failure="flag")
         tau_m = np.nan_to_num(shape.wire_tensions)
         tau_d = tau_m * np.exp(-sliding * mu * state.wrap)

@@ -56,10 +56,11 @@ from ...design.catheter import Catheter, Tracker, replace
 from ...design.units import DEG, GPA, MM
 from .recording import Recording, RecordingError
 
-__all__ = ["DEFAULT_FIT", "OPTIONAL_FIT", "Fit", "Parameter", "fit_parameters", "parameters_for"]
+__all__ = ["DEFAULT_FIT", "OPTIONAL_FIT", "Fit", "Parameter", "default_fit", "fit_parameters", "parameters_for"]
 
 DEFAULT_FIT = ("registration", "marker_offset", "latency", "zero_offset", "compliance", "friction")
-OPTIONAL_FIT = ("modulus", "wire_angles", "lengths", "wire_compliance", "disk_thickness")
+OPTIONAL_FIT = ("modulus", "wire_angles", "lengths", "wire_compliance", "disk_thickness", "gravity",
+                "gravity_direction")
 
 #: The fitted latency stays within +- this, s (a servo-to-tracker lag of a second would be a
 #: broken set-up, not a registration).
@@ -109,17 +110,76 @@ def _set_translation(cat: Catheter, axis: int, mm: float) -> Catheter:
     return replace(cat, tracker=replace(_tracker(cat), translation=t))
 
 
+#: Bounds of the fitted effective backbone density, kg/m^3: every mass of the robot (backbone,
+#: disks, wires) spread along its backbone. 4e5 kg/m^3 on the FTDCR v6's 1 mm backbone is
+#: 0.31 kg/m, 70 g over 222 mm: more than the 50 g its source gives the whole robot
+#: (opencr-mujoco configs/generation/ftdcr_v6_sysid.json l. 15, "mass": 0.05).
+DENSITY_BOUNDS = (1.0, 4.0e5)
+#: Where the density starts when the design has none: the source's (ftdcr_v6_sysid.json l. 19).
+DENSITY_START = 37708.0
+
+
+def _gravity(cat: Catheter) -> NDArray[np.float64]:
+    """The tracker-frame gravity of ``cat``; standard gravity along the tracker's -z if unset."""
+    from ...design.units import G_STANDARD
+
+    g = _tracker(cat).gravity
+    return np.array([0.0, 0.0, -G_STANDARD]) if g is None else g
+
+
+def _tilts(g: NDArray[np.float64]) -> tuple[float, float]:
+    """(about x, about y), rad: ``g / |g| = R_x(a) R_y(b) (0, 0, -1)``."""
+    u = g / np.linalg.norm(g)
+    return math.atan2(u[1], -u[2]), -math.asin(float(np.clip(u[0], -1.0, 1.0)))
+
+
+def _set_tilt(cat: Catheter, axis: int, deg: float) -> Catheter:
+    from scipy.spatial.transform import Rotation
+
+    g = _gravity(cat)
+    t = list(_tilts(g))
+    t[axis] = deg * DEG
+    down = Rotation.from_euler("XY", t).apply([0.0, 0.0, -1.0])  # intrinsic x then y: R_x R_y
+    return replace(cat, tracker=replace(_tracker(cat), gravity=np.linalg.norm(g) * down))
+
+
+def _set_density(cat: Catheter, value: float) -> Catheter:
+    """Backbone density (kg/m^3) and, where the design has none, gravity along the tracker's -z."""
+    bb = cat.backbone
+    cat = replace(cat, backbone=replace(bb, material=replace(bb.material, density=value)))
+    return replace(cat, tracker=replace(_tracker(cat), gravity=_gravity(cat)))
+
+
 def _set_wire(cat: Catheter, wires, **change) -> Catheter:
     return replace(cat, wires=tuple(replace(w, **change) if i in wires else w for i, w in enumerate(cat.wires)))
 
 
-def parameters_for(cat: Catheter, recording: Recording, fit: tuple[str, ...] = DEFAULT_FIT) -> list[Parameter]:
-    """The parameters that ``fit`` (group names, module docstring) means for this design and
-    recording (zero offsets only for the wires the recording pulls)."""
+def default_fit(recording: Recording) -> tuple[str, ...]:
+    """``DEFAULT_FIT`` for this recording: without ``time_s`` there is no latency to fit."""
+    return DEFAULT_FIT if recording.time is not None else tuple(g for g in DEFAULT_FIT if g != "latency")
+
+
+def parameters_for(cat: Catheter, recording: Recording, fit: tuple[str, ...] | None = None) -> list[Parameter]:
+    """The parameters that ``fit`` (group names, module docstring; None = :func:`default_fit`)
+    means for this design and recording (zero offsets only for the wires the recording pulls).
+
+    Raises
+    ------
+    RecordingError
+        An unknown group; ``latency`` asked of a recording without ``time_s``; ``gravity_direction``
+        without ``gravity`` on a design without density.
+    """
+    fit = default_fit(recording) if fit is None else tuple(fit)
     unknown = [g for g in fit if g not in DEFAULT_FIT + OPTIONAL_FIT]
     if unknown:
         raise RecordingError(f"--fit {unknown[0]!r}: unknown parameter group (allowed: "
                              f"{', '.join(DEFAULT_FIT + OPTIONAL_FIT)})")
+    if "latency" in fit and recording.time is None:
+        raise RecordingError(f"--fit latency: {recording.source} has no time_s column, so there is no latency to "
+                             f"fit (add time_s or leave latency out of --fit)")
+    if "gravity_direction" in fit and "gravity" not in fit and cat.backbone.material.density is None:
+        raise RecordingError("--fit gravity_direction: the design has no backbone density_kg_m3 for gravity to act "
+                             "on (add it, or fit gravity too)")
     out: list[Parameter] = []
     if "registration" in fit:
         for a, axis in enumerate("xyz"):
@@ -134,7 +194,7 @@ def parameters_for(cat: Catheter, recording: Recording, fit: tuple[str, ...] = D
         out.append(Parameter("marker_offset_mm", "mm", -50.0, 100.0, lambda c: _tracker(c).marker_offset / MM,
                              lambda c, v: replace(c, tracker=replace(_tracker(c), marker_offset=v * MM)),
                              mechanical=False))
-    if "latency" in fit and recording.time is not None:
+    if "latency" in fit:
         out.append(Parameter("tracker_latency_s", "s", -LATENCY_BOUND, LATENCY_BOUND,
                              lambda c: _tracker(c).latency,
                              lambda c, v: replace(c, tracker=replace(_tracker(c), latency=v))))
@@ -197,6 +257,14 @@ def parameters_for(cat: Catheter, recording: Recording, fit: tuple[str, ...] = D
                                  lambda c, v, s=s: replace(c, sections=tuple(
                                      replace(q, disk_thickness=v * MM) if j == s else q
                                      for j, q in enumerate(c.sections))), start_if_zero=0.5))
+    if "gravity" in fit:
+        out.append(Parameter("backbone_density_kg_m3", "kg/m^3", *DENSITY_BOUNDS,
+                             lambda c: c.backbone.material.density or DENSITY_START, _set_density))
+    if "gravity_direction" in fit:
+        for a, axis in enumerate("xy"):
+            out.append(Parameter(f"gravity_tilt_{axis}_deg", "deg", -90.0, 90.0,
+                                 lambda c, a=a: _tilts(_gravity(c))[a] / DEG,
+                                 lambda c, v, a=a: _set_tilt(c, a, v)))
     return out
 
 
@@ -239,17 +307,22 @@ def _kabsch(cat: Catheter, tips: NDArray[np.float64], rotations, measured) -> Ca
 
 
 def fit_parameters(cat: Catheter, recording: Recording, replay_tips: Callable[[Catheter], tuple], *,
-                   fit: tuple[str, ...] = DEFAULT_FIT, progress: bool = False, max_evaluations: int = 60) -> Fit:
+                   fit: tuple[str, ...] | None = None, progress: bool = False, max_evaluations: int = 60) -> Fit:
     """Fit ``fit``'s parameters of ``cat`` to ``recording`` (module docstring).
 
     ``replay_tips(catheter)`` replays the recording and returns the tip positions (n, 3) and
-    rotations (n, 3, 3) in the base frame (NaN where a row failed).
+    rotations (n, 3, 3) in the base frame (NaN where a row failed). ``fit`` None is
+    :func:`default_fit`.
     """
     from tqdm import tqdm
 
     if recording.tips is None:
         raise RecordingError(f"{recording.source}: no measured tips (tip_x_mm, tip_y_mm, tip_z_mm): "
                              f"calibration needs them")
+    fit = default_fit(recording) if fit is None else tuple(fit)
+    if "gravity" in fit:
+        # gravity acts from the first replay (the Kabsch start included)
+        cat = _set_density(cat, cat.backbone.material.density or DENSITY_START)
     params = parameters_for(cat, recording, fit)
     measured = recording.tips
     m = 3 * int(np.sum(np.all(np.isfinite(measured), axis=1)))

@@ -17,7 +17,7 @@ from typing import Any
 from ...design.catheter import Catheter, replace
 from ...design.files import load_design
 from ...design.units import MM
-from .fit import DEFAULT_FIT, Fit, fit_parameters, summary
+from .fit import Fit, fit_parameters, parameters_for, summary
 from .loops import half_loop_floor
 from .recording import Recording, RecordingError, load_recording
 from .replay import ReplayResult, _replay_with, model_pulls
@@ -83,10 +83,11 @@ def _load(design, recording, need_tips: bool) -> tuple[Catheter, Recording]:
 
 
 def calibrate(design: str | os.PathLike[str] | Catheter, recording: str | os.PathLike[str] | Recording, *,
-              validate: str | os.PathLike[str] | Recording | None = None, fit: tuple[str, ...] = DEFAULT_FIT,
+              validate: str | os.PathLike[str] | Recording | None = None, fit: tuple[str, ...] | None = None,
               model: str = "cosserat", progress: bool = False, max_evaluations: int = 40) -> Calibration:
-    """Fit ``fit``'s parameters (:mod:`.fit`) of ``design`` to ``recording``; replay both
-    recordings before and after.
+    """Fit ``fit``'s parameters (:mod:`.fit`; None: the default groups, without ``latency``
+    for a recording without ``time_s``) of ``design`` to ``recording``; replay both recordings
+    before and after.
 
     Raises
     ------
@@ -98,13 +99,14 @@ def calibrate(design: str | os.PathLike[str] | Catheter, recording: str | os.Pat
     cat, train = _load(design, recording, True)
     val = None if validate is None else _load(cat, validate, True)[1]
     get_model(model, cat)  # refuse an unknown model before any work
+    parameters_for(cat, train, None if fit is None else tuple(fit))  # refuse bad groups before any work
 
     def replay_tips(c: Catheter):
         r = _replay_with(get_model(model, c, **FIT_OPTIONS), c, train)
         return r.tip_positions, r.tip_rotations
 
     before = _replay_with(get_model(model, cat), cat, train, progress=progress)
-    result = fit_parameters(cat, train, replay_tips, fit=tuple(fit), progress=progress,
+    result = fit_parameters(cat, train, replay_tips, fit=None if fit is None else tuple(fit), progress=progress,
                             max_evaluations=max_evaluations)
     # what calibrated.toml will hold: the design rounded to the file's 12 digits
     import tomllib

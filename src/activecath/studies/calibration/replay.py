@@ -78,9 +78,15 @@ class ReplayResult:
         if rec.tips is not None:
             out |= {"tip_x_mm": rec.tips[:, 0] / MM, "tip_y_mm": rec.tips[:, 1] / MM,
                     "tip_z_mm": rec.tips[:, 2] / MM, "error_mm": self.errors / MM}
+        # the pulls as recorded, and registered in time (at time_s + latency_s: what the model
+        # was given, before each wire's zero_offset_mm is taken off)
+        registered = shifted(rec.pulls, rec.time, _latency(self.catheter, rec))
         for k in range(rec.wire_count):
             if np.all(np.isfinite(rec.pulls[:, k])):
                 out[f"pull_{k + 1}_mm"] = rec.pulls[:, k] / MM
+        for k in range(rec.wire_count):
+            if np.all(np.isfinite(rec.pulls[:, k])):
+                out[f"registered_pull_{k + 1}_mm"] = registered[:, k] / MM
         out["motion"] = list(self.motion)
         out["converged"] = self.converged
         return out
@@ -201,7 +207,8 @@ def _replay_with(solver, cat: Catheter, rec: Recording, *, progress: bool = Fals
     bar = tqdm(total=n, desc="replay", unit="row", disable=not progress, leave=False)
     start = time.perf_counter()
     tensions = model_tensions(cat, rec)
-    for k, row in enumerate(replay_rows(solver, pulls, tensions, on_row=lambda _: bar.update())):
+    gravity = None if cat.tracker is None else cat.tracker.base_gravity
+    for k, row in enumerate(replay_rows(solver, pulls, tensions, on_row=lambda _: bar.update(), gravity=gravity)):
         shape = row.shape
         ok[k] = shape.info.converged
         if np.all(np.isfinite(shape.positions[-1])):
