@@ -49,3 +49,30 @@ def test_bad_keys_are_one_line_errors(extra, match):
     with pytest.raises(DesignError, match=match) as info:
         catheter_from_dict(_design(**extra))
     assert "\n" not in str(info.value)
+
+
+def test_gravity_key_in_si_and_round_trip(tmp_path):
+    # gravity is given in the tracker's frame; a replay gives the models R^T g (base frame)
+    d = _design(tracker={"rotation_vector_deg": [0.0, 0.0, 90.0], "gravity_m_per_s2": [9.0, 0.0, -4.0]})
+    d["backbone"]["density_kg_m3"] = 7800.0
+    cat = catheter_from_dict(d)
+    np.testing.assert_array_equal(cat.tracker.gravity, [9.0, 0.0, -4.0])
+    # the rotation takes base -y to tracker x, so 9 along tracker x is -9 along base y
+    np.testing.assert_allclose(cat.tracker.base_gravity, [0.0, -9.0, -4.0], atol=1e-14)
+    path = tmp_path / "g.toml"
+    catheter_to_toml(cat, path)
+    again = ac.load_design(path)
+    assert again == cat and again.backbone.material.density == 7800.0
+    assert "gravity_m_per_s2" not in catheter_to_toml(catheter_from_dict(_design(tracker={})))
+
+
+@pytest.mark.parametrize(("extra", "match"), [
+    ({"tracker": {"gravity_m_per_s2": [0.0, 0.0]}}, r"tracker.gravity_m_per_s2"),
+    ({"tracker": {"gravity_m_per_s2": [0.0, 0.0, -200.0]}}, r"tracker.gravity_m_per_s2"),
+    ({"tracker": {"gravity_m_per_s2": [0.0, float("nan"), -9.8]}}, r"tracker.gravity_m_per_s2"),
+    ({"tracker": {"gravity_m_per_s2": [0.0, 0.0, -9.8]}}, r"gravity_m_per_s2 needs backbone.density_kg_m3"),
+])
+def test_bad_gravity_is_a_one_line_error(extra, match):
+    with pytest.raises(DesignError, match=match) as info:
+        catheter_from_dict(_design(**extra))
+    assert "\n" not in str(info.value)

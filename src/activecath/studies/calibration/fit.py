@@ -115,8 +115,12 @@ def _set_translation(cat: Catheter, axis: int, mm: float) -> Catheter:
 #: 0.31 kg/m, 70 g over 222 mm: more than the 50 g its source gives the whole robot
 #: (opencr-mujoco configs/generation/ftdcr_v6_sysid.json l. 15, "mass": 0.05).
 DENSITY_BOUNDS = (1.0, 4.0e5)
-#: Where the density starts when the design has none: the source's (ftdcr_v6_sysid.json l. 19).
-DENSITY_START = 37708.0
+#: Where the density starts when the design has none, kg/m^3: a light robot (gravity a small
+#: perturbation of the history-free fit that comes first). The source's 37,708 kg/m^3
+#: (ftdcr_v6_sysid.json l. 19) at its 10 GPa puts the upright rod near buckling under its own
+#: weight (Greenhill: w L^3 = 7.84 EI at w = 0.35 N/m, the source's is 0.29 N/m): replays from
+#: there fail before the compliances are fitted.
+DENSITY_START = 2000.0
 
 
 def _gravity(cat: Catheter) -> NDArray[np.float64]:
@@ -333,12 +337,14 @@ def fit_parameters(cat: Catheter, recording: Recording, replay_tips: Callable[[C
     counts = {"replays": 0, "evaluations": 0}
     bar = tqdm(desc="calibrate", unit="replay", disable=not progress, leave=False)
     stages = [params]
-    if "friction" in fit and any(not p.name.startswith("friction") for p in params):
+    late = ("friction", "backbone_density", "gravity_tilt")
+    if any(p.name.startswith(late) for p in params) and any(not p.name.startswith(late) for p in params):
         # history-free first (the design's friction held), then everything from there: started
         # far from the latency, friction's stick/slip lands in a local minimum (a latency leads
         # the pulls, friction lags them; tests/calibration/test_fit.py), while the smooth
         # history-free problem finds the latency, registration and compliances on its own
-        stages.insert(0, [p for p in params if not p.name.startswith("friction")])
+        # (gravity likewise: the design's or the light start's held first)
+        stages.insert(0, [p for p in params if not p.name.startswith(late)])
     kabsch = "registration" in fit
     if any(p.name == "tracker_latency_s" for p in params) and _tracker(cat).latency == 0.0:
         cat = replace(cat, tracker=replace(_tracker(cat), latency=loop_latency(recording)))
