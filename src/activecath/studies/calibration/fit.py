@@ -20,7 +20,14 @@ On request: ``modulus`` (``youngs_modulus_gpa`` of the backbone), ``wire_angles`
 ``lengths`` (``section_length_<s>_mm``, each section's backbone length; disks keep their count)
 ``wire_compliance`` (``series_compliance_<k>_mm_per_n``, each wire's own, in place of
 ``compliance``'s one per section) and ``disk_thickness`` (``disk_thickness_section_<s>_mm``, the
-rigid length of each of section s's disks: what of the section does not bend).
+rigid length of each of section s's disks: what of the section does not bend), ``torsion``
+(``shear_modulus_gpa`` of the backbone: its torsional stiffness G J against the bending E I),
+``gravity`` (``backbone_density_kg_m3``, an effective density: every mass of the robot spread
+along its backbone, bounded by :data:`DENSITY_BOUNDS`; with the design's ``[tracker]
+gravity_m_per_s2`` or, without it, standard gravity along the tracker's -z) and
+``gravity_direction`` (``gravity_tilt_x_deg``, ``gravity_tilt_y_deg``: the tracker-frame gravity
+is ``|g| R_x(a) R_y(b) (0, 0, -1)``, within +-90 deg). ``latency`` asked of a recording without
+``time_s`` is an error; the default groups leave it out there (:func:`default_fit`).
 
 Method
 ------
@@ -31,8 +38,9 @@ replay of the unchanged mechanics (they only move the predicted markers), so a J
 one replay per mechanical parameter. The registration starts from the Kabsch fit of the
 starting design's replay to the measurements (``scipy.spatial.transform.Rotation.align_vectors``).
 The latency starts where the measured single-wire loops close best (:func:`loop_latency`, from
-the data alone). With friction and other groups the fit runs in two stages: first every group but friction (the
-design's friction held: a smooth, history-free problem that finds the latency, registration and
+the data alone). With friction or gravity and other groups the fit runs in two stages: first every group but
+friction and gravity (the design's friction and gravity held, or gravity at the light
+:data:`DENSITY_START`: a smooth, history-free problem that finds the latency, registration and
 compliances), then every group from there (``max_evaluations`` each). Started far from the
 latency, the one-stage fit lands in a local minimum of friction's stick/slip (a latency makes
 the tip lead the recorded pulls, friction makes it lag them).
@@ -60,7 +68,7 @@ __all__ = ["DEFAULT_FIT", "OPTIONAL_FIT", "Fit", "Parameter", "default_fit", "fi
 
 DEFAULT_FIT = ("registration", "marker_offset", "latency", "zero_offset", "compliance", "friction")
 OPTIONAL_FIT = ("modulus", "wire_angles", "lengths", "wire_compliance", "disk_thickness", "gravity",
-                "gravity_direction")
+                "gravity_direction", "torsion")
 
 #: The fitted latency stays within +- this, s (a servo-to-tracker lag of a second would be a
 #: broken set-up, not a registration).
@@ -261,6 +269,13 @@ def parameters_for(cat: Catheter, recording: Recording, fit: tuple[str, ...] | N
                                  lambda c, v, s=s: replace(c, sections=tuple(
                                      replace(q, disk_thickness=v * MM) if j == s else q
                                      for j, q in enumerate(c.sections))), start_if_zero=0.5))
+    if "torsion" in fit:
+        # G sets the torsional stiffness G J (and shear G A) against the bending E I: twist from
+        # the wires of a distal section, offset in angle, running through a bent proximal one
+        out.append(Parameter("shear_modulus_gpa", "GPa", 0.01, 1000.0,
+                             lambda c: c.backbone.material.shear / GPA,
+                             lambda c, v: replace(c, backbone=replace(
+                                 c.backbone, material=replace(c.backbone.material, shear_modulus=v * GPA)))))
     if "gravity" in fit:
         out.append(Parameter("backbone_density_kg_m3", "kg/m^3", *DENSITY_BOUNDS,
                              lambda c: c.backbone.material.density or DENSITY_START, _set_density))
