@@ -16,7 +16,8 @@ Fitted by default (``DEFAULT_FIT``):
 - ``friction``: ``friction_coefficient``, one for every wire.
 
 On request: ``modulus`` (``youngs_modulus_gpa`` of the backbone), ``wire_angles``
-(``wire_angle_section_<s>_deg``, a rotation of section s's wires about the backbone),
+(``wire_angle_section_<s>_deg``, a rotation of section s's wires about the backbone; with
+``registration``, the first section's is the tracker's rotation and is left out),
 ``lengths`` (``section_length_<s>_mm``, each section's backbone length; disks keep their count)
 ``wire_compliance`` (``series_compliance_<k>_mm_per_n``, each wire's own, in place of
 ``compliance``'s one per section) and ``disk_thickness`` (``disk_thickness_section_<s>_mm``, the
@@ -241,10 +242,11 @@ def parameters_for(cat: Catheter, recording: Recording, fit: tuple[str, ...] | N
                                  c.backbone, material=replace(c.backbone.material, youngs_modulus=v * GPA)))))
     if "wire_angles" in fit:
         base = cat.wire_angles
-        for s in range(len(cat.sections)):
+        # with the registration fitted, a rotation of every wire is the tracker's rotation about
+        # the backbone: the first section with wires is the reference, the others turn against it
+        sections = [s for s in range(len(cat.sections)) if np.any(cat.wire_sections == s)]
+        for s in sections[1:] if "registration" in fit else sections:
             wires = np.flatnonzero(cat.wire_sections == s)
-            if not len(wires):
-                continue
             first = int(wires[0])
 
             def set_angle(c, v, wires=wires):
