@@ -124,8 +124,12 @@ def test_optional_groups_set_what_they_name(design, recording):
     for name, value in (("section_length_1_mm", 40.0), ("series_compliance_2_mm_per_n", 1.5),
                         ("disk_thickness_section_1_mm", 0.5), ("tracker_latency_s", 0.3)):
         assert params[name].get(cat) == pytest.approx(value)
-    assert "tracker_latency_s" not in {p.name for p in parameters_for(design, replace(recording, time=None),
-                                                                      ("latency",))}
+    # without time_s: the default groups leave latency out, asking for it is an error
+    untimed = replace(recording, time=None)
+    assert "tracker_latency_s" not in {p.name for p in parameters_for(design, untimed)}
+    assert "tracker_latency_s" in {p.name for p in parameters_for(design, recording)}
+    with pytest.raises(RecordingError, match="--fit latency: .* has no time_s column"):
+        parameters_for(design, untimed, ("latency",))
 
 
 def test_table_holds_the_registered_pulls(design, recording):

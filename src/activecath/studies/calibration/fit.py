@@ -13,11 +13,13 @@ Fitted by default (``DEFAULT_FIT``):
 - ``zero_offset``: every pulled wire's ``zero_offset_<k>_mm``;
 - ``compliance``: ``series_compliance_section_<s>_mm_per_n``, the series compliance of the wires
   that end in section s;
-- ``friction``: ``friction_coefficient``, one for every wire.
+- ``friction``: ``friction_coefficient``, one for every wire;
+- ``wire_angles``: ``wire_angle_section_<s>_deg``, a rotation of section s's wires about the
+  backbone (with ``registration``, the first section's is the tracker's rotation and is left
+  out: sections 2.. turn against section 1). A default since it lowered the error on held-out
+  rows of the v6 train file (docs/calibration.md).
 
-On request: ``modulus`` (``youngs_modulus_gpa`` of the backbone), ``wire_angles``
-(``wire_angle_section_<s>_deg``, a rotation of section s's wires about the backbone; with
-``registration``, the first section's is the tracker's rotation and is left out),
+On request: ``modulus`` (``youngs_modulus_gpa`` of the backbone),
 ``lengths`` (``section_length_<s>_mm``, each section's backbone length; disks keep their count)
 ``wire_compliance`` (``series_compliance_<k>_mm_per_n``, each wire's own, in place of
 ``compliance``'s one per section) and ``disk_thickness`` (``disk_thickness_section_<s>_mm``, the
@@ -67,8 +69,8 @@ from .recording import Recording, RecordingError
 
 __all__ = ["DEFAULT_FIT", "OPTIONAL_FIT", "Fit", "Parameter", "default_fit", "fit_parameters", "parameters_for"]
 
-DEFAULT_FIT = ("registration", "marker_offset", "latency", "zero_offset", "compliance", "friction")
-OPTIONAL_FIT = ("modulus", "wire_angles", "lengths", "wire_compliance", "disk_thickness", "gravity",
+DEFAULT_FIT = ("registration", "marker_offset", "latency", "zero_offset", "compliance", "friction", "wire_angles")
+OPTIONAL_FIT = ("modulus", "lengths", "wire_compliance", "disk_thickness", "gravity",
                 "gravity_direction", "torsion")
 
 #: The fitted latency stays within +- this, s (a servo-to-tracker lag of a second would be a
