@@ -124,6 +124,10 @@ def test_optional_groups_set_what_they_name(design, recording):
     for name, value in (("section_length_1_mm", 40.0), ("series_compliance_2_mm_per_n", 1.5),
                         ("disk_thickness_section_1_mm", 0.5), ("tracker_latency_s", 0.3)):
         assert params[name].get(cat) == pytest.approx(value)
+    shear = {p.name: p for p in parameters_for(design, recording, ("torsion",))}["shear_modulus_gpa"]
+    twisted = shear.set(design, 2.0)
+    assert twisted.backbone.torsional_stiffness == pytest.approx(2e9 * twisted.backbone.polar_moment)
+    assert twisted.backbone.bending_stiffness == design.backbone.bending_stiffness and shear.get(twisted) == 2.0
     # without time_s: the default groups leave latency out, asking for it is an error
     untimed = replace(recording, time=None)
     assert "tracker_latency_s" not in {p.name for p in parameters_for(design, untimed)}
