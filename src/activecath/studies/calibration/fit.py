@@ -13,14 +13,24 @@ Fitted by default (``DEFAULT_FIT``):
 - ``zero_offset``: every pulled wire's ``zero_offset_<k>_mm``;
 - ``compliance``: ``series_compliance_section_<s>_mm_per_n``, the series compliance of the wires
   that end in section s;
-- ``friction``: ``friction_coefficient``, one for every wire.
+- ``friction``: ``friction_coefficient``, one for every wire;
+- ``wire_angles``: ``wire_angle_section_<s>_deg``, a rotation of section s's wires about the
+  backbone (with ``registration``, the first section's is the tracker's rotation and is left
+  out: sections 2.. turn against section 1). A default since it lowered the error on held-out
+  rows of the v6 train file (docs/calibration.md).
 
-On request: ``modulus`` (``youngs_modulus_gpa`` of the backbone), ``wire_angles``
-(``wire_angle_section_<s>_deg``, a rotation of section s's wires about the backbone),
+On request: ``modulus`` (``youngs_modulus_gpa`` of the backbone),
 ``lengths`` (``section_length_<s>_mm``, each section's backbone length; disks keep their count)
 ``wire_compliance`` (``series_compliance_<k>_mm_per_n``, each wire's own, in place of
 ``compliance``'s one per section) and ``disk_thickness`` (``disk_thickness_section_<s>_mm``, the
-rigid length of each of section s's disks: what of the section does not bend).
+rigid length of each of section s's disks: what of the section does not bend), ``torsion``
+(``shear_modulus_gpa`` of the backbone: its torsional stiffness G J against the bending E I),
+``gravity`` (``backbone_density_kg_m3``, an effective density: every mass of the robot spread
+along its backbone, bounded by :data:`DENSITY_BOUNDS`; with the design's ``[tracker]
+gravity_m_per_s2`` or, without it, standard gravity along the tracker's -z) and
+``gravity_direction`` (``gravity_tilt_x_deg``, ``gravity_tilt_y_deg``: the tracker-frame gravity
+is ``|g| R_x(a) R_y(b) (0, 0, -1)``, within +-90 deg). ``latency`` asked of a recording without
+``time_s`` is an error; the default groups leave it out there (:func:`default_fit`).
 
 Method
 ------
@@ -31,8 +41,9 @@ replay of the unchanged mechanics (they only move the predicted markers), so a J
 one replay per mechanical parameter. The registration starts from the Kabsch fit of the
 starting design's replay to the measurements (``scipy.spatial.transform.Rotation.align_vectors``).
 The latency starts where the measured single-wire loops close best (:func:`loop_latency`, from
-the data alone). With friction and other groups the fit runs in two stages: first every group but friction (the
-design's friction held: a smooth, history-free problem that finds the latency, registration and
+the data alone). With friction or gravity and other groups the fit runs in two stages: first every group but
+friction and gravity (the design's friction and gravity held, or gravity at the light
+:data:`DENSITY_START`: a smooth, history-free problem that finds the latency, registration and
 compliances), then every group from there (``max_evaluations`` each). Started far from the
 latency, the one-stage fit lands in a local minimum of friction's stick/slip (a latency makes
 the tip lead the recorded pulls, friction makes it lag them).
@@ -56,10 +67,11 @@ from ...design.catheter import Catheter, Tracker, replace
 from ...design.units import DEG, GPA, MM
 from .recording import Recording, RecordingError
 
-__all__ = ["DEFAULT_FIT", "OPTIONAL_FIT", "Fit", "Parameter", "fit_parameters", "parameters_for"]
+__all__ = ["DEFAULT_FIT", "OPTIONAL_FIT", "Fit", "Parameter", "default_fit", "fit_parameters", "parameters_for"]
 
-DEFAULT_FIT = ("registration", "marker_offset", "latency", "zero_offset", "compliance", "friction")
-OPTIONAL_FIT = ("modulus", "wire_angles", "lengths", "wire_compliance", "disk_thickness")
+DEFAULT_FIT = ("registration", "marker_offset", "latency", "zero_offset", "compliance", "friction", "wire_angles")
+OPTIONAL_FIT = ("modulus", "lengths", "wire_compliance", "disk_thickness", "gravity",
+                "gravity_direction", "torsion")
 
 #: The fitted latency stays within +- this, s (a servo-to-tracker lag of a second would be a
 #: broken set-up, not a registration).
@@ -109,17 +121,80 @@ def _set_translation(cat: Catheter, axis: int, mm: float) -> Catheter:
     return replace(cat, tracker=replace(_tracker(cat), translation=t))
 
 
+#: Bounds of the fitted effective backbone density, kg/m^3: every mass of the robot (backbone,
+#: disks, wires) spread along its backbone. 4e5 kg/m^3 on the FTDCR v6's 1 mm backbone is
+#: 0.31 kg/m, 70 g over 222 mm: more than the 50 g its source gives the whole robot
+#: (opencr-mujoco configs/generation/ftdcr_v6_sysid.json l. 15, "mass": 0.05).
+DENSITY_BOUNDS = (1.0, 4.0e5)
+#: Where the density starts when the design has none, kg/m^3: a light robot (gravity a small
+#: perturbation of the history-free fit that comes first). The source's 37,708 kg/m^3
+#: (ftdcr_v6_sysid.json l. 19) at its 10 GPa puts the upright rod near buckling under its own
+#: weight (Greenhill: w L^3 = 7.84 EI at w = 0.35 N/m, the source's is 0.29 N/m): replays from
+#: there fail before the compliances are fitted.
+DENSITY_START = 2000.0
+
+
+def _gravity(cat: Catheter) -> NDArray[np.float64]:
+    """The tracker-frame gravity of ``cat``; standard gravity along the tracker's -z if unset."""
+    from ...design.units import G_STANDARD
+
+    g = _tracker(cat).gravity
+    return np.array([0.0, 0.0, -G_STANDARD]) if g is None else g
+
+
+def _tilts(g: NDArray[np.float64]) -> tuple[float, float]:
+    """(about x, about y), rad: ``g / |g| = R_x(a) R_y(b) (0, 0, -1)``."""
+    u = g / np.linalg.norm(g)
+    return math.atan2(u[1], -u[2]), -math.asin(float(np.clip(u[0], -1.0, 1.0)))
+
+
+def _set_tilt(cat: Catheter, axis: int, deg: float) -> Catheter:
+    from scipy.spatial.transform import Rotation
+
+    g = _gravity(cat)
+    t = list(_tilts(g))
+    t[axis] = deg * DEG
+    down = Rotation.from_euler("XY", t).apply([0.0, 0.0, -1.0])  # intrinsic x then y: R_x R_y
+    return replace(cat, tracker=replace(_tracker(cat), gravity=np.linalg.norm(g) * down))
+
+
+def _set_density(cat: Catheter, value: float) -> Catheter:
+    """Backbone density (kg/m^3) and, where the design has none, gravity along the tracker's -z."""
+    bb = cat.backbone
+    cat = replace(cat, backbone=replace(bb, material=replace(bb.material, density=value)))
+    return replace(cat, tracker=replace(_tracker(cat), gravity=_gravity(cat)))
+
+
 def _set_wire(cat: Catheter, wires, **change) -> Catheter:
     return replace(cat, wires=tuple(replace(w, **change) if i in wires else w for i, w in enumerate(cat.wires)))
 
 
-def parameters_for(cat: Catheter, recording: Recording, fit: tuple[str, ...] = DEFAULT_FIT) -> list[Parameter]:
-    """The parameters that ``fit`` (group names, module docstring) means for this design and
-    recording (zero offsets only for the wires the recording pulls)."""
+def default_fit(recording: Recording) -> tuple[str, ...]:
+    """``DEFAULT_FIT`` for this recording: without ``time_s`` there is no latency to fit."""
+    return DEFAULT_FIT if recording.time is not None else tuple(g for g in DEFAULT_FIT if g != "latency")
+
+
+def parameters_for(cat: Catheter, recording: Recording, fit: tuple[str, ...] | None = None) -> list[Parameter]:
+    """The parameters that ``fit`` (group names, module docstring; None = :func:`default_fit`)
+    means for this design and recording (zero offsets only for the wires the recording pulls).
+
+    Raises
+    ------
+    RecordingError
+        An unknown group; ``latency`` asked of a recording without ``time_s``; ``gravity_direction``
+        without ``gravity`` on a design without density.
+    """
+    fit = default_fit(recording) if fit is None else tuple(fit)
     unknown = [g for g in fit if g not in DEFAULT_FIT + OPTIONAL_FIT]
     if unknown:
         raise RecordingError(f"--fit {unknown[0]!r}: unknown parameter group (allowed: "
                              f"{', '.join(DEFAULT_FIT + OPTIONAL_FIT)})")
+    if "latency" in fit and recording.time is None:
+        raise RecordingError(f"--fit latency: {recording.source} has no time_s column, so there is no latency to "
+                             f"fit (add time_s or leave latency out of --fit)")
+    if "gravity_direction" in fit and "gravity" not in fit and cat.backbone.material.density is None:
+        raise RecordingError("--fit gravity_direction: the design has no backbone density_kg_m3 for gravity to act "
+                             "on (add it, or fit gravity too)")
     out: list[Parameter] = []
     if "registration" in fit:
         for a, axis in enumerate("xyz"):
@@ -134,7 +209,7 @@ def parameters_for(cat: Catheter, recording: Recording, fit: tuple[str, ...] = D
         out.append(Parameter("marker_offset_mm", "mm", -50.0, 100.0, lambda c: _tracker(c).marker_offset / MM,
                              lambda c, v: replace(c, tracker=replace(_tracker(c), marker_offset=v * MM)),
                              mechanical=False))
-    if "latency" in fit and recording.time is not None:
+    if "latency" in fit:
         out.append(Parameter("tracker_latency_s", "s", -LATENCY_BOUND, LATENCY_BOUND,
                              lambda c: _tracker(c).latency,
                              lambda c, v: replace(c, tracker=replace(_tracker(c), latency=v))))
@@ -169,10 +244,11 @@ def parameters_for(cat: Catheter, recording: Recording, fit: tuple[str, ...] = D
                                  c.backbone, material=replace(c.backbone.material, youngs_modulus=v * GPA)))))
     if "wire_angles" in fit:
         base = cat.wire_angles
-        for s in range(len(cat.sections)):
+        # with the registration fitted, a rotation of every wire is the tracker's rotation about
+        # the backbone: the first section with wires is the reference, the others turn against it
+        sections = [s for s in range(len(cat.sections)) if np.any(cat.wire_sections == s)]
+        for s in sections[1:] if "registration" in fit else sections:
             wires = np.flatnonzero(cat.wire_sections == s)
-            if not len(wires):
-                continue
             first = int(wires[0])
 
             def set_angle(c, v, wires=wires):
@@ -197,6 +273,21 @@ def parameters_for(cat: Catheter, recording: Recording, fit: tuple[str, ...] = D
                                  lambda c, v, s=s: replace(c, sections=tuple(
                                      replace(q, disk_thickness=v * MM) if j == s else q
                                      for j, q in enumerate(c.sections))), start_if_zero=0.5))
+    if "torsion" in fit:
+        # G sets the torsional stiffness G J (and shear G A) against the bending E I: twist from
+        # the wires of a distal section, offset in angle, running through a bent proximal one
+        out.append(Parameter("shear_modulus_gpa", "GPa", 0.01, 1000.0,
+                             lambda c: c.backbone.material.shear / GPA,
+                             lambda c, v: replace(c, backbone=replace(
+                                 c.backbone, material=replace(c.backbone.material, shear_modulus=v * GPA)))))
+    if "gravity" in fit:
+        out.append(Parameter("backbone_density_kg_m3", "kg/m^3", *DENSITY_BOUNDS,
+                             lambda c: c.backbone.material.density or DENSITY_START, _set_density))
+    if "gravity_direction" in fit:
+        for a, axis in enumerate("xy"):
+            out.append(Parameter(f"gravity_tilt_{axis}_deg", "deg", -90.0, 90.0,
+                                 lambda c, a=a: _tilts(_gravity(c))[a] / DEG,
+                                 lambda c, v, a=a: _set_tilt(c, a, v)))
     return out
 
 
@@ -239,17 +330,22 @@ def _kabsch(cat: Catheter, tips: NDArray[np.float64], rotations, measured) -> Ca
 
 
 def fit_parameters(cat: Catheter, recording: Recording, replay_tips: Callable[[Catheter], tuple], *,
-                   fit: tuple[str, ...] = DEFAULT_FIT, progress: bool = False, max_evaluations: int = 60) -> Fit:
+                   fit: tuple[str, ...] | None = None, progress: bool = False, max_evaluations: int = 60) -> Fit:
     """Fit ``fit``'s parameters of ``cat`` to ``recording`` (module docstring).
 
     ``replay_tips(catheter)`` replays the recording and returns the tip positions (n, 3) and
-    rotations (n, 3, 3) in the base frame (NaN where a row failed).
+    rotations (n, 3, 3) in the base frame (NaN where a row failed). ``fit`` None is
+    :func:`default_fit`.
     """
     from tqdm import tqdm
 
     if recording.tips is None:
         raise RecordingError(f"{recording.source}: no measured tips (tip_x_mm, tip_y_mm, tip_z_mm): "
                              f"calibration needs them")
+    fit = default_fit(recording) if fit is None else tuple(fit)
+    if "gravity" in fit:
+        # gravity acts from the first replay (the Kabsch start included)
+        cat = _set_density(cat, cat.backbone.material.density or DENSITY_START)
     params = parameters_for(cat, recording, fit)
     measured = recording.tips
     m = 3 * int(np.sum(np.all(np.isfinite(measured), axis=1)))
@@ -260,12 +356,14 @@ def fit_parameters(cat: Catheter, recording: Recording, replay_tips: Callable[[C
     counts = {"replays": 0, "evaluations": 0}
     bar = tqdm(desc="calibrate", unit="replay", disable=not progress, leave=False)
     stages = [params]
-    if "friction" in fit and any(not p.name.startswith("friction") for p in params):
+    late = ("friction", "backbone_density", "gravity_tilt")
+    if any(p.name.startswith(late) for p in params) and any(not p.name.startswith(late) for p in params):
         # history-free first (the design's friction held), then everything from there: started
         # far from the latency, friction's stick/slip lands in a local minimum (a latency leads
         # the pulls, friction lags them; tests/calibration/test_fit.py), while the smooth
         # history-free problem finds the latency, registration and compliances on its own
-        stages.insert(0, [p for p in params if not p.name.startswith("friction")])
+        # (gravity likewise: the design's or the light start's held first)
+        stages.insert(0, [p for p in params if not p.name.startswith(late)])
     kabsch = "registration" in fit
     if any(p.name == "tracker_latency_s" for p in params) and _tracker(cat).latency == 0.0:
         cat = replace(cat, tracker=replace(_tracker(cat), latency=loop_latency(recording)))
