@@ -35,7 +35,12 @@ def run() -> list[dict]:
     engaged = replace(cat, wires=tuple(replace(w, zero_offset=-1.5e-3) for w in cat.wires))
     rough = replace(engaged, wires=tuple(replace(w, friction_coefficient=0.1) for w in engaged.wires))
     rec = load_recording(EXCERPT, cat.wire_count, need_tips=True)
-    ac.replay(engaged, rec.take(slice(0, 20)))  # compile
+    # every timed configuration once before it is timed: on an empty numba cache the friction
+    # and one-level paths compile kernels of their own, which must not fall in their timing
+    head = rec.take(slice(0, 20))
+    ac.replay(engaged, head)
+    ac.replay(rough, head)
+    ac.replay(rough, head, options={"error_control": False})
     plain = _rows_ms(engaged, rec)
     friction = _rows_ms(rough, rec)
     fast = _rows_ms(rough, rec, error_control=False)
