@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from _pull_plans import ramps
 from scipy.spatial.transform import Rotation
 
 import activecath as ac
@@ -33,17 +34,7 @@ STEPS = (0.05, 0.2, 0.1, 0.15)
 
 def _pulls() -> np.ndarray:
     """Each wire pulled up to 5 mm and back in turn (the others paid out), then two together."""
-    up = np.linspace(-0.5, 5.0, 9)
-    ramp = np.concatenate([up, up[::-1][1:]])
-    rows = []
-    for k in range(3):
-        block = np.full((len(ramp), 3), -1.0)
-        block[:, k] = ramp
-        rows.append(block)
-    both = np.full((len(ramp), 3), -1.0)
-    both[:, 0] = both[:, 1] = 0.6 * ramp
-    rows.append(both)
-    return np.vstack(rows) * 1e-3
+    return ramps(3, -0.5, 5.0, 9, -1.0, together=(((0, 1), 0.6),))
 
 
 @pytest.fixture(scope="module")

@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from _pull_plans import ramps
 from scipy.spatial.transform import Rotation
 
 import activecath as ac
@@ -31,14 +32,7 @@ TILT_DEG = (25.0, -40.0)
 
 
 def _pulls() -> np.ndarray:
-    up = np.linspace(-0.5, 4.0, 7)
-    ramp = np.concatenate([up, up[::-1][1:]])
-    rows = []
-    for k in range(3):
-        block = np.full((len(ramp), 3), -1.0)
-        block[:, k] = ramp
-        rows.append(block)
-    return np.vstack(rows) * 1e-3
+    return ramps(3, -0.5, 4.0, 7, -1.0)
 
 
 @pytest.fixture(scope="module")

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from _pull_plans import ramps
 from scipy.spatial.transform import Rotation
 
 import activecath as ac
@@ -25,18 +26,7 @@ TURN_DEG = {1: 4.0, 2: -3.0}  # section index (0-based) -> rotation of its wires
 def _pulls() -> np.ndarray:
     """Each wire pulled to 2.5 mm and back in turn (the others just slack), then section 2 and 3
     pairs together: bends of every section, alone and combined."""
-    up = np.linspace(0.0, 2.5, 4)
-    ramp = np.concatenate([up, up[::-1][1:]])
-    rows = []
-    for k in range(9):
-        block = np.full((len(ramp), 9), -0.2)
-        block[:, k] = ramp
-        rows.append(block)
-    for a, b in ((3, 6), (4, 8)):
-        block = np.full((len(ramp), 9), -0.2)
-        block[:, a] = block[:, b] = 0.8 * ramp
-        rows.append(block)
-    return np.vstack(rows) * 1e-3
+    return ramps(9, 0.0, 2.5, 4, -0.2, together=(((3, 6), 0.8), ((4, 8), 0.8)))
 
 
 @pytest.fixture(scope="module")
