@@ -19,3 +19,16 @@ def ramps(wires: int, low_mm: float, high_mm: float, steps: int, rest_mm: float,
             block[:, k] = group[1] * ramp
         blocks.append(block)
     return np.vstack(blocks) * 1e-3
+
+
+def synthetic(truth, pulls: np.ndarray):
+    """The recording a design ``truth`` gives for ``pulls`` (its replayed tips as the measured
+    ones) and that replay; every row must converge."""
+    from dataclasses import replace
+
+    from activecath.studies.calibration import Recording, replay
+
+    blank = Recording(pulls=pulls, tensions=np.full_like(pulls, np.nan), source="synthetic")
+    made = replay(truth, blank)
+    assert made.metrics["non_converged"] == 0
+    return replace(blank, tips=made.predicted), made

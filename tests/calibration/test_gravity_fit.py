@@ -16,13 +16,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from _pull_plans import ramps
+from _pull_plans import ramps, synthetic
 from scipy.spatial.transform import Rotation
 
 import activecath as ac
 from activecath.design.catheter import Tracker, replace
 from activecath.design.units import G_STANDARD
-from activecath.studies.calibration import Recording, replay
+from activecath.studies.calibration import replay
 from activecath.studies.calibration.fit import _tilts, summary
 from activecath.studies.calibration.pipeline import calibrate
 
@@ -47,14 +47,11 @@ def truth():
 
 @pytest.fixture(scope="module")
 def recording(truth):
-    pulls = _pulls()
-    blank = Recording(pulls=pulls, tensions=np.full_like(pulls, np.nan), source="synthetic")
-    made = replay(truth, blank)
-    assert made.metrics["non_converged"] == 0
-    without = replay(replace(truth, tracker=Tracker()), blank)
+    rec, made = synthetic(truth, _pulls())
+    without = replay(replace(truth, tracker=Tracker()), rec)
     # gravity moves the tip by millimetres here: there is something to identify
     assert np.max(np.linalg.norm(made.predicted - without.predicted, axis=1)) > 1e-3
-    return replace(blank, tips=made.predicted)
+    return rec
 
 
 def test_tilts_invert_the_direction():

@@ -11,12 +11,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from _pull_plans import ramps
+from _pull_plans import ramps, synthetic
 from scipy.spatial.transform import Rotation
 
 import activecath as ac
 from activecath.design.catheter import Tracker, replace
-from activecath.studies.calibration import Recording, replay
 from activecath.studies.calibration.fit import parameters_for, summary
 from activecath.studies.calibration.pipeline import calibrate
 
@@ -41,11 +40,7 @@ def truth():
 
 @pytest.fixture(scope="module")
 def recording(truth):
-    pulls = _pulls()
-    blank = Recording(pulls=pulls, tensions=np.full_like(pulls, np.nan), source="synthetic")
-    made = replay(truth, blank)
-    assert made.metrics["non_converged"] == 0
-    return replace(blank, tips=made.predicted)
+    return synthetic(truth, _pulls())[0]
 
 
 def test_first_section_left_to_the_registration(recording):
