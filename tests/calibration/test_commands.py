@@ -131,3 +131,22 @@ def test_help_of_both_commands(capsys):
             main([command, "--help"])
         assert info.value.code == 0
         assert "--out" in capsys.readouterr().out
+
+
+@pytest.mark.slow
+def test_default_groups_name_what_they_leave_out(capsys, tmp_path, small_recording):
+    # without time_s the default fit has no latency to fit: it says so in the JSON and the report
+    untimed = tmp_path / "untimed.csv"
+    lines = small_recording.read_text().splitlines()
+    head = lines.index(next(line for line in lines if line.startswith("time_s")))
+    untimed.write_text("\n".join(lines[:head] + [",".join(c.split(",")[1:]) for c in lines[head:]]) + "\n")
+    code, out, err = run(capsys, "calibrate", SMALL, untimed, "--max-evaluations", "2", "--out", tmp_path / "o",
+                         "--json")
+    assert code == 0, err
+    data = json.loads(out)
+    assert [entry["group"] for entry in data["left_out"]] == ["latency"]
+    assert "time_s" in data["left_out"][0]["reason"] and "tracker_latency_s" not in data["parameters"]
+    assert "Left out of the default fit: latency" in (tmp_path / "o" / "report.md").read_text()
+    code, out, err = run(capsys, "calibrate", SMALL, small_recording, "--fit", "registration", "--max-evaluations",
+                         "2", "--out", tmp_path / "p", "--json")
+    assert code == 0 and json.loads(out)["left_out"] == []  # groups named: nothing left out

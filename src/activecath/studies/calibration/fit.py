@@ -67,7 +67,8 @@ from ...design.catheter import Catheter, Tracker, replace
 from ...design.units import DEG, GPA, MM
 from .recording import Recording, RecordingError
 
-__all__ = ["DEFAULT_FIT", "OPTIONAL_FIT", "Fit", "Parameter", "default_fit", "fit_parameters", "parameters_for"]
+__all__ = [
+    "DEFAULT_FIT", "OPTIONAL_FIT", "Fit", "Parameter", "default_fit", "fit_parameters", "left_out", "parameters_for"]
 
 DEFAULT_FIT = ("registration", "marker_offset", "latency", "zero_offset", "compliance", "friction", "wire_angles")
 OPTIONAL_FIT = ("modulus", "lengths", "wire_compliance", "disk_thickness", "gravity",
@@ -171,7 +172,17 @@ def _set_wire(cat: Catheter, wires, **change) -> Catheter:
 
 def default_fit(recording: Recording) -> tuple[str, ...]:
     """``DEFAULT_FIT`` for this recording: without ``time_s`` there is no latency to fit."""
-    return DEFAULT_FIT if recording.time is not None else tuple(g for g in DEFAULT_FIT if g != "latency")
+    left = {group for group, _ in left_out(recording, None)}
+    return tuple(g for g in DEFAULT_FIT if g not in left)
+
+
+def left_out(recording: Recording, fit: tuple[str, ...] | None) -> tuple[tuple[str, str], ...]:
+    """The default groups that this recording cannot serve, each with why: ``(group, reason)``
+    (only when ``fit`` is None, the default; a group asked for by name is an error instead).
+    The report and the JSON name them, so that nothing is left out unannounced."""
+    if fit is None and recording.time is None:
+        return (("latency", f"{recording.source} has no time_s column"),)
+    return ()
 
 
 def parameters_for(cat: Catheter, recording: Recording, fit: tuple[str, ...] | None = None) -> list[Parameter]:

@@ -17,7 +17,7 @@ from typing import Any
 from ...design.catheter import Catheter, replace
 from ...design.files import load_design
 from ...design.units import MM
-from .fit import Fit, fit_parameters, parameters_for, summary
+from .fit import Fit, fit_parameters, left_out, parameters_for, summary
 from .loops import half_loop_floor
 from .recording import Recording, RecordingError, load_recording
 from .replay import ReplayResult, _replay_with, model_pulls
@@ -40,6 +40,8 @@ class Calibration:
     validation: ReplayResult | None
     validation_before: ReplayResult | None
     model: str
+    #: default groups the training recording could not serve, with why (:func:`.fit.left_out`)
+    left_out: tuple[tuple[str, str], ...] = ()
 
     def floors(self) -> dict[str, Any]:
         """The data's half-loop floor (:func:`half_loop_floor`), mm, of the training and
@@ -64,6 +66,7 @@ class Calibration:
             "uncalibrated": {"train": self.train_before.metrics,
                              "validation": None if self.validation_before is None else self.validation_before.metrics},
             "not_identifiable": [{"parameters": [a, b], "correlation": c} for a, b, c in self.fit.not_identifiable],
+            "left_out": [{"group": g, "reason": why} for g, why in self.left_out],
             "half_loop_floor_mm": self.floors(),
             "calibrated_design": calibrated_design,
             "model": self.model,
@@ -122,7 +125,8 @@ def calibrate(design: str | os.PathLike[str] | Catheter, recording: str | os.Pat
         val_before = _replay_with(get_model(model, cat), cat, val, progress=progress)
         val_after = _replay_with(get_model(model, final), final, val, progress=progress)
     return Calibration(fit=result, catheter=final, start=cat, train=after, train_before=before,
-                       validation=val_after, validation_before=val_before, model=model)
+                       validation=val_after, validation_before=val_before, model=model,
+                       left_out=left_out(train, None if fit is None else tuple(fit)))
 
 
 def write_calibration(cal: Calibration, out: str | os.PathLike[str]) -> dict[str, Path]:

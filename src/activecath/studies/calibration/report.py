@@ -59,6 +59,8 @@ def write_report(cal, out: Path) -> dict[str, Path]:
                                       strict=True):
         lines.append(f"| {name} | {value:.6g} | {err:.3g} | {unit or '-'} |")
     lines += ["", "Standard errors from the Jacobian at the solution (Gauss-Newton covariance).", ""]
+    if cal.left_out:
+        lines += ["Left out of the default fit: " + "; ".join(f"{g} ({why})" for g, why in cal.left_out) + ".", ""]
     if cal.fit.not_identifiable:
         lines += ["## Not identifiable from this recording", "",
                   "Pairs whose estimates are correlated above 0.95 in magnitude:", ""]
