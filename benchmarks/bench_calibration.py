@@ -12,6 +12,7 @@ Jacobian, so it scales with the rows).
 from __future__ import annotations
 
 import os
+import statistics
 import time
 from pathlib import Path
 
@@ -22,10 +23,17 @@ from activecath.studies.calibration import load_recording
 EXCERPT = Path(__file__).parents[1] / "tests" / "data" / "ftdcr_v6" / "train_excerpt.csv"
 
 
-def _rows_ms(design, rec, **options) -> float:
-    t0 = time.perf_counter()
-    r = ac.replay(design, rec, options=options or None)
-    return (time.perf_counter() - t0) / r.metrics["rows"] * 1e3
+def _rows_ms(design, rec, repeat: int = 3, **options) -> float:
+    """Median ms per row of ``repeat`` replays, after one untimed replay of the same recording:
+    the steady rate (the first replay in a process also loads the kernels of the rows that
+    fall back to the full strategy, once)."""
+    ac.replay(design, rec, options=options or None)
+    times = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        r = ac.replay(design, rec, options=options or None)
+        times.append((time.perf_counter() - t0) / r.metrics["rows"] * 1e3)
+    return statistics.median(times)
 
 
 def run() -> list[dict]:
@@ -35,12 +43,6 @@ def run() -> list[dict]:
     engaged = replace(cat, wires=tuple(replace(w, zero_offset=-1.5e-3) for w in cat.wires))
     rough = replace(engaged, wires=tuple(replace(w, friction_coefficient=0.1) for w in engaged.wires))
     rec = load_recording(EXCERPT, cat.wire_count, need_tips=True)
-    # every timed configuration once before it is timed: on an empty numba cache the friction
-    # and one-level paths compile kernels of their own, which must not fall in their timing
-    head = rec.take(slice(0, 20))
-    ac.replay(engaged, head)
-    ac.replay(rough, head)
-    ac.replay(rough, head, options={"error_control": False})
     plain = _rows_ms(engaged, rec)
     friction = _rows_ms(rough, rec)
     fast = _rows_ms(rough, rec, error_control=False)
@@ -50,7 +52,7 @@ def run() -> list[dict]:
     per_1000 = seconds * 1000 / rec.rows
     return [
         {"name": "replay ftdcr_v6 excerpt, cosserat, no friction (ms/row)", "median_ms": plain, "target_ms": 1.0,
-         "note": f"{1e3 / plain:,.0f} rows/s; {load}"},
+         "note": f"{1e3 / plain:,.0f} rows/s, median of 3 after one untimed replay; {load}"},
         {"name": "replay ftdcr_v6 excerpt, cosserat, friction 0.1 (ms/row)", "median_ms": friction,
          "target_ms": 1.0, "note": f"{1e3 / friction:,.0f} rows/s, history (sliding/stick) carried row to row"},
         {"name": "replay, friction, error_control=False (the fit's replays, ms/row)", "median_ms": fast,
