@@ -471,16 +471,7 @@ def integrate_spans(
                                     rhs[3] -= dt * (ry * tz - rz * ty)
                                     rhs[4] -= dt * (rz * tx - rx * tz)
                                     rhs[5] -= dt * (rx * ty - ry * tx)
-                            for r in range(6):
-                                s2 = rhs[r]
-                                for j2 in range(r):
-                                    s2 -= A[r, j2] * rhs[j2]
-                                rhs[r] = s2 * A[r, r]
-                            for r in range(5, -1, -1):
-                                s2 = rhs[r]
-                                for j2 in range(r + 1, 6):
-                                    s2 -= A[j2, r] * rhs[j2]
-                                rhs[r] = s2 * A[r, r]
+                            _cholesky_solve(A, rhs)
                         else:
                             for a in range(3):
                                 rhs[a] *= ikse[a]
