@@ -32,13 +32,7 @@ def test_batch_rows_are_single_solves(name):
     assert len(batch) == B and batch.converged.all()
     for b in range(0, B, max(1, B // 7)):
         single = model.solve(ac.Actuation(tensions=T[b], tip_force=F[b]))
-        np.testing.assert_allclose(batch.tip_positions[b], single.tip_position, atol=1e-9)
-        np.testing.assert_allclose(batch.tip_rotations[b], single.tip_rotation, atol=1e-8)
-        np.testing.assert_allclose(batch.bending_angles[b], single.bending_angles, atol=1e-8)
-        np.testing.assert_allclose(batch.wire_lengths[b], single.wire_lengths, atol=1e-9)
-        np.testing.assert_allclose(batch.displacements[b], single.wire_displacements, atol=1e-9)
-        assert batch.max_strain[b] == pytest.approx(single.max_strain, rel=1e-6)
-        assert batch.warnings[b] == single.info.warnings
+        _row_is_the_single_solve(batch, b, single)
 
 
 def test_cosserat_batch_flags_and_pull_rows_like_single_solves():
@@ -89,14 +83,8 @@ def test_cosserat_pull_and_mixed_rows_run_in_the_kernel_and_equal_single_solves(
     for b, single in enumerate(singles):
         assert batch.converged[b] == single.info.converged
         np.testing.assert_array_equal(batch.slack[b], single.wire_slack)
-        np.testing.assert_allclose(batch.tip_positions[b], single.tip_position, atol=1e-9)
-        np.testing.assert_allclose(batch.tip_rotations[b], single.tip_rotation, atol=1e-8)
-        np.testing.assert_allclose(batch.bending_angles[b], single.bending_angles, atol=1e-8)
-        np.testing.assert_allclose(batch.wire_lengths[b], single.wire_lengths, atol=1e-9)
-        np.testing.assert_allclose(batch.displacements[b], single.wire_displacements, atol=1e-9)
         np.testing.assert_allclose(batch.tensions[b], single.wire_tensions, atol=1e-7)
-        assert batch.max_strain[b] == pytest.approx(single.max_strain, rel=1e-6)
-        assert batch.warnings[b] == single.info.warnings
+        _row_is_the_single_solve(batch, b, single)
 
 
 def _fast_lane_actuations(n, L):
@@ -154,3 +142,15 @@ def test_cosserat_fast_lane_is_the_full_strategy(monkeypatch, case):
         assert a.max_strain == pytest.approx(b.max_strain, rel=1e-6)
         assert a.info.warnings == b.info.warnings
         assert a.info.extra["active_set_rounds"] == b.info.extra["active_set_rounds"]
+
+
+def _row_is_the_single_solve(batch, b, single):
+    """Row ``b`` of a batch against the single solve of the same actuation: pose, bends, wire
+    lengths and displacements to 1e-9 m (rotations and angles 1e-8), strain and warnings."""
+    np.testing.assert_allclose(batch.tip_positions[b], single.tip_position, atol=1e-9)
+    np.testing.assert_allclose(batch.tip_rotations[b], single.tip_rotation, atol=1e-8)
+    np.testing.assert_allclose(batch.bending_angles[b], single.bending_angles, atol=1e-8)
+    np.testing.assert_allclose(batch.wire_lengths[b], single.wire_lengths, atol=1e-9)
+    np.testing.assert_allclose(batch.displacements[b], single.wire_displacements, atol=1e-9)
+    assert batch.max_strain[b] == pytest.approx(single.max_strain, rel=1e-6)
+    assert batch.warnings[b] == single.info.warnings
